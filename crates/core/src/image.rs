@@ -1,0 +1,132 @@
+//! Images of linear radiance, and their files: .png (exposure, tone map, sRGB, 8 bits) and
+//! .exr (linear RGB f32, unscaled). Files are written to a temporary file in the same folder and
+//! renamed into place, so a failed write never leaves a truncated or lost file behind.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+use crate::tonemap::{srgb_decode, to_srgb8, Tonemap};
+
+/// A W × H image of linear radiance, W/(m²·sr), rows from the top.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<Vec3>,
+}
+
+impl Image {
+    pub fn new(width: u32, height: u32) -> Image {
+        Image { width, height, pixels: vec![Vec3::ZERO; width as usize * height as usize] }
+    }
+    pub fn get(&self, x: u32, y: u32) -> Vec3 {
+        self.pixels[(y * self.width + x) as usize]
+    }
+    pub fn set(&mut self, x: u32, y: u32, v: Vec3) {
+        self.pixels[(y * self.width + x) as usize] = v;
+    }
+    pub fn mean(&self) -> Vec3 {
+        let s: glam::DVec3 = self.pixels.iter().map(|p| p.as_dvec3()).sum();
+        (s / self.pixels.len().max(1) as f64).as_vec3()
+    }
+    /// 8-bit sRGB bytes (RGB, row-major), as written to PNG.
+    pub fn to_srgb8(&self, exposure: f32, tonemap: Tonemap) -> Vec<u8> {
+        self.pixels.iter().flat_map(|p| to_srgb8(*p, exposure, tonemap)).collect()
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FileKind {
+    Png,
+    Exr,
+}
+
+pub fn file_kind(path: &Path) -> Result<FileKind, String> {
+    match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+        Some("png") => Ok(FileKind::Png),
+        Some("exr") => Ok(FileKind::Exr),
+        other => Err(format!(
+            "{}: unsupported output extension {} (use .png or .exr)",
+            path.display(),
+            other.map(|e| format!("\".{e}\"")).unwrap_or_else(|| "(none)".into())
+        )),
+    }
+}
+
+/// A temporary path beside `path`, unique to this process.
+fn temp_beside(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
+    let ext = path.extension().map(|e| e.to_string_lossy().to_string()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.illum-tmp-{}.{ext}", std::process::id()))
+}
+
+/// Writes `write(tmp)` to a temporary file beside `path`, then renames it over `path`.
+pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
+    let tmp = temp_beside(path);
+    let r = write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot write: {e}", path.display())));
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
+}
+
+/// Writes the image: PNG through exposure, tone map and sRGB; EXR as linear f32 radiance.
+pub fn save(img: &Image, path: &Path, exposure: f32, tonemap: Tonemap) -> Result<(), String> {
+    let kind = file_kind(path)?;
+    write_atomically(path, |tmp| match kind {
+        FileKind::Png => {
+            let bytes = img.to_srgb8(exposure, tonemap);
+            ::image::save_buffer_with_format(tmp, &bytes, img.width, img.height, ::image::ExtendedColorType::Rgb8, ::image::ImageFormat::Png)
+                .map_err(|e| format!("{}: cannot write PNG: {e}", path.display()))
+        }
+        FileKind::Exr => {
+            let w = img.width as usize;
+            exr::prelude::write_rgb_file(tmp, w, img.height as usize, |x, y| {
+                let p = img.pixels[y * w + x];
+                (p.x, p.y, p.z)
+            })
+            .map_err(|e| format!("{}: cannot write EXR: {e}", path.display()))
+        }
+    })
+}
+
+/// Reads a PNG (decoded from sRGB to linear [0, 1]) or an EXR (linear radiance).
+pub fn load(path: &Path) -> Result<Image, String> {
+    match file_kind(path)? {
+        FileKind::Png => {
+            let img = ::image::open(path).map_err(|e| format!("{}: cannot read PNG: {e}", path.display()))?.to_rgb8();
+            let (w, h) = img.dimensions();
+            let pixels = img.pixels().map(|p| Vec3::new(srgb_decode(p[0] as f32 / 255.0), srgb_decode(p[1] as f32 / 255.0), srgb_decode(p[2] as f32 / 255.0))).collect();
+            Ok(Image { width: w, height: h, pixels })
+        }
+        FileKind::Exr => {
+            let img = exr::prelude::read_first_rgba_layer_from_file(
+                path,
+                |res, _| Image::new(res.width() as u32, res.height() as u32),
+                |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| img.set(pos.x() as u32, pos.y() as u32, Vec3::new(r, g, b)),
+            )
+            .map_err(|e| format!("{}: cannot read EXR: {e}", path.display()))?;
+            Ok(img.layer_data.channel_data.pixels)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exr_round_trips_linear_radiance_exactly() {
+        let dir = std::env::temp_dir().join(format!("illum-img-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut img = Image::new(3, 2);
+        img.set(2, 1, Vec3::new(123.5, 1e-6, 7.0));
+        let p = dir.join("a.exr");
+        save(&img, &p, 3.0, Tonemap::Aces).unwrap();
+        assert_eq!(load(&p).unwrap(), img);
+        let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().contains("illum-tmp")).collect();
+        assert!(leftovers.is_empty());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

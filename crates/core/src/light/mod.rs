@@ -1,0 +1,65 @@
+//! Light sources. Each gives, at a shading point x, the unit vector L towards it, the distance
+//! to it, and E: the irradiance (W/m²) on a surface at x facing the light. The engines
+//! multiply by max(N·L, 0) (physical) or use E as the lecture does.
+
+pub mod directional;
+pub mod point;
+pub mod spot;
+
+use glam::Vec3;
+
+pub use spot::Falloff;
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum LightKind {
+    /// Isotropic point light: position, power Φ (W).
+    Point { position: Vec3, power: f32 },
+    /// Light from infinity: `direction` is the unit direction the light travels;
+    /// `irradiance` E (W/m²) on a surface facing it.
+    Directional { direction: Vec3, irradiance: f32 },
+    /// Warn's spot light: position, unit axis `direction`, half-angle `cutoff` θ (radians),
+    /// exponent n, power Φ (W) of the isotropic point light it restricts, falloff.
+    Spot { position: Vec3, direction: Vec3, cutoff: f32, exponent: f32, power: f32, falloff: Falloff },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Light {
+    pub kind: LightKind,
+    /// C_light (linear RGB).
+    pub color: Vec3,
+    /// Whether shadow rays are traced (S_i = 1 when false).
+    pub shadows: bool,
+}
+
+/// What a light delivers at a point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightSample {
+    /// Unit vector from the point towards the light.
+    pub l: Vec3,
+    /// Distance to the light (scene units); +inf for directional lights.
+    pub distance: f32,
+    /// E, irradiance on a surface facing the light, W/m².
+    pub e: f32,
+}
+
+impl Light {
+    /// L, distance and E at point `x`. None where the light delivers nothing (outside a spot
+    /// cone, or at the light's own position).
+    pub fn sample(&self, x: Vec3) -> Option<LightSample> {
+        match &self.kind {
+            LightKind::Point { position, power } => point::sample(*position, *power, x),
+            LightKind::Directional { direction, irradiance } => Some(directional::sample(*direction, *irradiance)),
+            LightKind::Spot { position, direction, cutoff, exponent, power, falloff } => {
+                spot::sample(*position, *direction, *cutoff, *exponent, *power, *falloff, x)
+            }
+        }
+    }
+
+    pub fn type_name(&self) -> &'static str {
+        match self.kind {
+            LightKind::Point { .. } => "point",
+            LightKind::Directional { .. } => "directional",
+            LightKind::Spot { .. } => "spot",
+        }
+    }
+}
