@@ -1,0 +1,146 @@
+//! The CPU frame loop shared by the engines: 16×16 tiles over a rayon pool, each pixel's
+//! samples drawn from (seed, pixel, sample), so the image is bit-identical on any thread count.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
+
+use glam::Vec3;
+use illum_core::camera::CameraFrame;
+use illum_core::image::Image;
+use illum_core::scene::{Engine, Scene};
+use rayon::prelude::*;
+
+use crate::sampling::{stratified_2d, Rng};
+use crate::trace::Tracer;
+use crate::world::World;
+
+const TILE: u32 = 16; // pixels; small enough to balance 2–64 threads, large enough to amortise
+
+#[derive(Default)]
+pub struct RenderOptions<'a> {
+    /// Worker threads; 0 = all cores.
+    pub threads: usize,
+    /// Called with (pixels done, pixels total) as tiles finish.
+    pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+    /// Set to stop early; the render then returns `Err(Cancelled)`.
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+#[derive(Debug, Clone)]
+pub struct RenderOutput {
+    pub image: Image,
+    /// Every ray cast: primary, shadow, mirror, occlusion.
+    pub rays: u64,
+    pub seconds: f64,
+    pub threads: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RenderError {
+    Cancelled,
+    Unsupported(String),
+    Threads(String),
+}
+
+impl std::fmt::Display for RenderError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RenderError::Cancelled => write!(f, "render cancelled"),
+            RenderError::Unsupported(s) | RenderError::Threads(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+/// Something that gives the radiance along a camera ray (an engine).
+pub trait Integrator: Sync {
+    /// Radiance W/(m²·sr) along the unit ray; adds the rays it cast to `rays`.
+    fn radiance(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Vec3;
+}
+
+/// Renders the scene with the engine it names, on the CPU.
+pub fn render(scene: &Scene, world: &World, opts: &RenderOptions) -> Result<RenderOutput, RenderError> {
+    match scene.render.engine {
+        Engine::Trace => {
+            let tracer = Tracer::new(scene, world);
+            render_with(scene, &tracer, opts)
+        }
+        e => Err(RenderError::Unsupported(format!("engine \"{}\" is not available on the CPU in this version", e.name()))),
+    }
+}
+
+/// The frame loop over any integrator.
+pub fn render_with(scene: &Scene, integrator: &dyn Integrator, opts: &RenderOptions) -> Result<RenderOutput, RenderError> {
+    let start = Instant::now();
+    let (w, h) = (scene.render.width, scene.render.height);
+    let frame = scene.camera.frame(w, h);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build().map_err(|e| RenderError::Threads(e.to_string()))?;
+    let threads = pool.current_num_threads();
+    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
+    let done = AtomicU64::new(0);
+    let total = w as u64 * h as u64;
+    let rays = AtomicU64::new(0);
+    let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    let results: Vec<Option<Vec<Vec3>>> = pool.install(|| {
+        tiles
+            .par_iter()
+            .map(|&(tx, ty)| {
+                if cancelled() {
+                    return None;
+                }
+                let mut local_rays = 0u64;
+                let px = render_tile(scene, &frame, integrator, tx, ty, &mut local_rays);
+                rays.fetch_add(local_rays, Ordering::Relaxed);
+                let n = done.fetch_add(px.len() as u64, Ordering::Relaxed) + px.len() as u64;
+                if let Some(p) = opts.progress {
+                    p(n, total);
+                }
+                Some(px)
+            })
+            .collect()
+    });
+    if cancelled() || results.iter().any(|r| r.is_none()) {
+        return Err(RenderError::Cancelled);
+    }
+    let mut image = Image::new(w, h);
+    for (&(tx, ty), px) in tiles.iter().zip(results) {
+        let px = px.unwrap_or_default();
+        let (x0, y0) = (tx * TILE, ty * TILE);
+        let tw = TILE.min(w - x0);
+        for (k, v) in px.into_iter().enumerate() {
+            let (x, y) = (x0 + k as u32 % tw, y0 + k as u32 / tw);
+            image.set(x, y, v);
+        }
+    }
+    Ok(RenderOutput { image, rays: rays.into_inner(), seconds: start.elapsed().as_secs_f64(), threads })
+}
+
+fn render_tile(scene: &Scene, frame: &CameraFrame, integrator: &dyn Integrator, tx: u32, ty: u32, rays: &mut u64) -> Vec<Vec3> {
+    let (w, h) = (scene.render.width, scene.render.height);
+    let (x0, y0) = (tx * TILE, ty * TILE);
+    let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+    let spp = scene.render.samples.max(1);
+    let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let pixel = y as u64 * w as u64 + x as u64;
+            let mut sum = Vec3::ZERO;
+            for s in 0..spp {
+                let mut rng = Rng::new(scene.render.seed, pixel, s as u64);
+                let off = if spp == 1 {
+                    glam::Vec2::splat(0.5) // exactly the pixel centre
+                } else {
+                    stratified_2d(s, spp, crate::sampling::mix64(pixel ^ scene.render.seed) as u32, &mut rng)
+                };
+                let dir = frame.direction(x as f32 + off.x, y as f32 + off.y);
+                *rays += 1;
+                let l = integrator.radiance(frame.origin, dir, &mut rng, rays);
+                // A NaN or Inf never reaches a pixel: such a sample is dropped (counted as 0).
+                sum += if l.is_finite() { l } else { Vec3::ZERO };
+            }
+            out.push(sum / spp as f32);
+        }
+    }
+    out
+}

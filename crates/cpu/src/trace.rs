@@ -1,0 +1,123 @@
+//! The `trace` engine: Whitted-style ray tracing of the lecture's local illumination models.
+//! Primary rays, one shadow ray per light (S_i), mirror recursion to `max_depth`, and
+//! ray-traced ambient occlusion A(x) on the global ambient term. The equations are those of
+//! `illum_core::shading` (physical and lecture conventions).
+
+use glam::Vec3;
+use illum_core::light::Light;
+use illum_core::scene::Scene;
+use illum_core::shading::{ambient_term, light_terms, Convention, Material, Terms};
+
+use crate::render::Integrator;
+use crate::sampling::{cosine_hemisphere, stratified_2d, Rng};
+use crate::world::{Hit, World};
+
+pub struct Tracer<'a> {
+    pub scene: &'a Scene,
+    pub world: &'a World,
+    /// E_a per RGB channel, W/m² (resolved "auto").
+    pub e_a: Vec3,
+    convention: Convention,
+}
+
+/// Everything a shading point produced, by term (the sum is the radiance).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Shaded {
+    pub emission: Vec3,
+    pub terms: Terms,
+    pub mirror: Vec3,
+}
+
+impl Shaded {
+    pub fn total(&self) -> Vec3 {
+        self.emission + self.terms.total() + self.mirror
+    }
+}
+
+impl<'a> Tracer<'a> {
+    pub fn new(scene: &'a Scene, world: &'a World) -> Tracer<'a> {
+        Tracer { scene, world, e_a: illum_core::ambient::irradiance(scene), convention: scene.render.convention }
+    }
+
+    /// S_i for light `light` seen from `p` along unit `l` at distance `dist`.
+    fn visible(&self, light: &Light, hit: &Hit, ng: Vec3, l: Vec3, dist: f32, rays: &mut u64) -> bool {
+        if !light.shadows {
+            return true;
+        }
+        *rays += 1;
+        let o = self.world.offset(hit.p, ng, l);
+        // Stop just short of a light at finite distance: nothing lies beyond it that matters.
+        let t_max = if dist.is_finite() { (o - (hit.p + l * dist)).length() * (1.0 - 1e-6) } else { f32::INFINITY };
+        !self.world.occluded(o, l, 0.0, t_max)
+    }
+
+    /// A(x): the unoccluded fraction of the cosine-weighted hemisphere around `n`, with
+    /// occluders counted up to `occlusion_distance`.
+    pub fn occlusion(&self, p: Vec3, ng: Vec3, n: Vec3, rng: &mut Rng, rays: &mut u64) -> f32 {
+        let k = self.scene.ambient.occlusion_samples;
+        if k == 0 {
+            return 1.0;
+        }
+        let dist = self.scene.ambient.occlusion_distance;
+        let key = rng.next_u32();
+        let mut open = 0u32;
+        for s in 0..k {
+            let u = stratified_2d(s, k, key, rng);
+            let mut d = cosine_hemisphere(n, u);
+            if d.dot(ng) <= 0.0 {
+                // A shading normal can tilt the hemisphere below the surface: those rays are
+                // blocked by the surface itself.
+                d = d - 2.0 * d.dot(ng) * ng;
+            }
+            *rays += 1;
+            let o = self.world.offset(p, ng, d);
+            if !self.world.occluded(o, d, 0.0, dist) {
+                open += 1;
+            }
+        }
+        open as f32 / k as f32
+    }
+
+    /// Shades a hit seen along unit `dir` at recursion depth `depth`.
+    pub fn shade(&self, hit: &Hit, dir: Vec3, depth: u32, rng: &mut Rng, rays: &mut u64) -> Shaded {
+        let m: &Material = &self.scene.materials[hit.material as usize];
+        let v = -dir;
+        // Emission leaves the front face only.
+        let front = hit.ng.dot(v) > 0.0;
+        // Two-sided reflection: both normals turned to the viewer's side.
+        let (ng, n) = if front { (hit.ng, hit.ns) } else { (-hit.ng, -hit.ns) };
+        let mut out = Shaded { emission: if front { m.emission } else { Vec3::ZERO }, ..Default::default() };
+
+        if self.e_a != Vec3::ZERO && m.ambient != Vec3::ZERO {
+            let a = self.occlusion(hit.p, ng, n, rng, rays);
+            out.terms.ambient += ambient_term(m, self.convention, self.e_a, self.scene.ambient.color, a);
+        }
+        for light in &self.scene.lights {
+            let Some(ls) = light.sample(hit.p) else { continue };
+            let lit = n.dot(ls.l) > 0.0 && ls.e > 0.0;
+            let s = if lit && self.visible(light, hit, ng, ls.l, ls.distance, rays) { 1.0 } else { 0.0 };
+            out.terms += light_terms(m, self.convention, n, v, ls.l, ls.e, light.color, s);
+        }
+        if m.mirror != Vec3::ZERO && depth < self.scene.render.max_depth {
+            let r = illum_core::shading::reflect(v, n);
+            let o = self.world.offset(hit.p, ng, r);
+            *rays += 1;
+            out.mirror = m.mirror * self.trace(o, r, depth + 1, rng, rays);
+        }
+        out
+    }
+
+    /// Radiance along a ray at recursion depth `depth`.
+    pub fn trace(&self, origin: Vec3, dir: Vec3, depth: u32, rng: &mut Rng, rays: &mut u64) -> Vec3 {
+        match self.world.intersect(origin, dir, 0.0, f32::INFINITY) {
+            Some(hit) => self.shade(&hit, dir, depth, rng, rays).total(),
+            None => self.scene.render.background,
+        }
+    }
+}
+
+impl Integrator for Tracer<'_> {
+    fn radiance(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Vec3 {
+        self.trace(origin, dir, 0, rng, rays)
+    }
+}
