@@ -165,7 +165,7 @@ fn read_ambient(t: &Table) -> Result<Ambient, SceneError> {
 }
 
 fn read_material(t: &Table) -> Result<Material, SceneError> {
-    let name = t.string("name")?.ok_or_else(|| t.err("name", "missing (required): objects refer to materials by name"))?;
+    let name = t.string("name")?.ok_or_else(|| t.missing_msg("name", "missing (required): objects refer to materials by name"))?;
     let d = Material::default();
     let diffuse = t.color("diffuse", d.diffuse)?;
     let m = Material {
@@ -206,7 +206,7 @@ fn material_index(t: &Table, materials: &[Material], declared: usize, required: 
                 Err(t.err("material", format!("no [[material]] is named \"{name}\"{hint}")))
             }
         },
-        None if required => Err(t.err("material", "missing (required): the name of a [[material]]")),
+        None if required => Err(t.missing_msg("material", "missing (required): the name of a [[material]]")),
         None => Ok(None),
     }
 }
@@ -220,7 +220,7 @@ fn read_object(
 ) -> Result<Object, SceneError> {
     const TYPES: [&str; 4] = ["sphere", "plane", "quad", "mesh"];
     if !t.has("type") {
-        return Err(t.err("type", "missing (required): one of \"sphere\", \"plane\", \"quad\", \"mesh\""));
+        return Err(t.missing_msg("type", "missing (required): one of \"sphere\", \"plane\", \"quad\", \"mesh\""));
     }
     let ty = t.choice("type", "sphere", &TYPES)?;
     let translate = t.vec3("translate", Some(Vec3::ZERO))?;
@@ -260,7 +260,7 @@ fn read_object(
         }
         _ => {
             let over = material_index(t, materials, declared, false)?;
-            let file = t.string("file")?.ok_or_else(|| t.err("file", "missing (required): path of an .obj file"))?;
+            let file = t.string("file")?.ok_or_else(|| t.missing_msg("file", "missing (required): path of an .obj file"))?;
             let smooth = t.bool("smooth", true)?;
             let path = base.join(&file);
             let opts = obj::MeshOptions { smooth, world_from_object: m, material_override: over };
@@ -275,7 +275,7 @@ fn read_object(
 fn read_light(t: &Table) -> Result<Light, SceneError> {
     const TYPES: [&str; 3] = ["point", "directional", "spot"];
     if !t.has("type") {
-        return Err(t.err("type", "missing (required): one of \"point\", \"directional\", \"spot\""));
+        return Err(t.missing_msg("type", "missing (required): one of \"point\", \"directional\", \"spot\""));
     }
     let ty = t.choice("type", "point", &TYPES)?;
     let power = |t: &Table| t.num_in("power", None, "≥ 0 (watts)", |x| x >= 0.0).map(|x| x as f32);

@@ -226,6 +226,22 @@ impl<'s, 'n> Table<'s, 'n> {
         self.src.error(off, &self.key_path(key), message)
     }
 
+    /// The error for a required key that is absent: a near-miss key (a typo) is named first.
+    pub fn missing(&self, key: &str) -> SceneError {
+        self.missing_msg(key, "missing (required)")
+    }
+
+    /// As [`Table::missing`], with a message saying what the key is for.
+    pub fn missing_msg(&self, key: &str, message: &str) -> SceneError {
+        let asked = self.asked.borrow();
+        for (k, n) in self.entries {
+            if !asked.contains(&k.as_str()) && suggest(k, [key]).is_some() {
+                return self.src.error(n.offset, &self.key_path(k), format!("unknown key (did you mean `{key}`?)"));
+            }
+        }
+        self.err(key, message)
+    }
+
     fn node(&self, key: &str) -> Option<&'n Node> {
         self.entries.iter().find(|(k, _)| k == key).map(|(_, n)| n)
     }
@@ -266,7 +282,7 @@ impl<'s, 'n> Table<'s, 'n> {
                     Ok(a.value)
                 }
             }
-            None => default.ok_or_else(|| self.err(key, "missing (required)")),
+            None => default.ok_or_else(|| self.missing(key)),
         }
     }
 
@@ -330,7 +346,7 @@ impl<'s, 'n> Table<'s, 'n> {
     /// Three finite numbers.
     pub fn vec3(&self, key: &'static str, default: Option<Vec3>) -> Result<Vec3, SceneError> {
         let Some(n) = self.get(key) else {
-            return default.ok_or_else(|| self.err(key, "missing (required)"));
+            return default.ok_or_else(|| self.missing(key));
         };
         let Val::Array(items) = &n.val else { return Err(self.type_err(key, "an array of 3 numbers", n)) };
         if items.len() != 3 {
