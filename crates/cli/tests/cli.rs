@@ -53,7 +53,7 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
         ("nan", BASE.replace("radius = 1", "radius = nan"), "nan.toml:16: object[0].radius: must be a number, got NaN"),
         ("fov-180", BASE.replace("fov = 45", "fov = 180"), "fov-180.toml:8: camera.fov: must be in 0 < fov < 180"),
         ("bad-material", BASE.replace("material = \"m\"", "material = \"n\""), "bad-material.toml:17: object[0].material: no [[material]] is named \"n\""),
-        ("bad-model", BASE.replace("name = \"m\"", "name = \"m\"\nmodel = \"fong\""), "bad-model.toml:11: material[0].model: must be one of"),
+        ("bad-model", BASE.replace("name = \"m\"", "name = \"m\"\nmodel = \"fong\""), "bad-model.toml:12: material[0].model: must be one of"),
         ("width-zero", BASE.replace("width = 32", "width = 0"), "width-zero.toml:2: render.width: must be in 1 ..= 16384, got 0"),
     ]
 }
