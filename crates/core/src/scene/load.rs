@@ -313,3 +313,64 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
     t.finish()?;
     Ok(l)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every ```toml block of docs/scene-format.md is a complete scene that loads.
+    #[test]
+    fn docs_examples_parse() {
+        let doc = include_str!("../../../../docs/scene-format.md");
+        let mut n = 0;
+        for (k, block) in doc.split("```toml\n").skip(1).enumerate() {
+            let text = block.split("```").next().unwrap_or("");
+            load_str(text, &format!("docs/scene-format.md[block {k}]"), Format::Toml, None).unwrap_or_else(|e| panic!("{e}"));
+            n += 1;
+        }
+        assert!(n >= 2, "only {n} examples found");
+    }
+
+    #[test]
+    fn defaults_follow_the_spec_notes() {
+        let s = load_str(
+            "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n[[material]]\nname = \"m\"\n[[light]]\ntype = \"spot\"\nposition = [0, 1, 0]\ndirection = [0, -1, 0]\ncutoff = 40\nfalloff = \"smooth\"\npower = 1\n[ambient]\nocclusion_distance = inf\n",
+            "t.toml",
+            Format::Toml,
+            None,
+        )
+        .unwrap();
+        let m = &s.materials[0];
+        assert_eq!(m.model, Model::Lambert);
+        assert_eq!(m.ambient, m.diffuse);
+        assert_eq!(s.camera.up, Vec3::Y);
+        assert_eq!(s.ambient.color, Vec3::ONE);
+        assert_eq!(s.ambient.occlusion_distance, f32::INFINITY);
+        match s.lights[0].kind {
+            LightKind::Spot { falloff: Falloff::Smooth { inner }, exponent, .. } => {
+                assert!((inner - 30f32.to_radians()).abs() < 1e-6);
+                assert_eq!(exponent, 0.0);
+            }
+            ref k => panic!("{k:?}"),
+        }
+    }
+
+    #[test]
+    fn transforms_apply_scale_then_rotations_xyz_then_translation() {
+        let s = load_str(
+            "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n[[material]]\nname = \"m\"\n[[object]]\ntype = \"sphere\"\ncenter = [1, 0, 0]\nradius = 1\nscale = 2\nrotate = [0, 90, 0]\ntranslate = [0, 1, 0]\nmaterial = \"m\"\n",
+            "t.toml",
+            Format::Toml,
+            None,
+        )
+        .unwrap();
+        match s.objects[0].shape {
+            Shape::Sphere { center, radius } => {
+                // (1,0,0) ·2 → (2,0,0), 90° about Y → (0,0,−2), +Y → (0,1,−2)
+                assert!((center - Vec3::new(0.0, 1.0, -2.0)).length() < 1e-5, "{center}");
+                assert_eq!(radius, 2.0);
+            }
+            ref o => panic!("{o:?}"),
+        }
+    }
+}
