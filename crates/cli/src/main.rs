@@ -1,5 +1,6 @@
-//! `illum`: the command-line front end. Subcommands: render, check, demo.
+//! `illum`: the command-line front end. Subcommands: render, check, demo, bench.
 
+mod cmd_bench;
 mod cmd_check;
 mod cmd_demo;
 mod cmd_render;
@@ -31,6 +32,8 @@ enum Command {
     Check(cmd_check::Args),
     /// List the built-in scenes, or write one out as a TOML file to edit
     Demo(cmd_demo::Args),
+    /// Benchmark BVH build and ray throughput (primary, shadow, AO) against obvhs
+    Bench(cmd_bench::Args),
 }
 
 fn main() {
@@ -39,6 +42,7 @@ fn main() {
         Command::Render(a) => cmd_render::run(a),
         Command::Check(a) => cmd_check::run(a),
         Command::Demo(a) => cmd_demo::run(a),
+        Command::Bench(a) => cmd_bench::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

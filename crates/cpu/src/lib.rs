@@ -2,6 +2,7 @@
 //! (`trace`: direct light + shadows + mirror recursion + AO).
 
 pub mod accel;
+pub mod bench;
 pub mod render;
 pub mod sampling;
 pub mod trace;

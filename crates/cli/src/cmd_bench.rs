@@ -1,0 +1,85 @@
+//! `illum bench`: BVH build and ray-throughput benchmark, with the obvhs baseline measured on
+//! the same triangles and rays in the same process.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use illum_cpu::bench::{self, BenchOptions};
+
+#[derive(clap::Args)]
+#[command(after_help = "Rays per second are measured over whole frames of the scene's own rays: one primary ray per \
+pixel centre, one shadow ray per primary hit and light facing it, 16 cosine-distributed AO rays per primary hit \
+(length ambient.occlusion_distance, or 1 when unlimited). Each figure is the median of --runs timed runs after a \
+warm-up. obvhs (CWBVH) traces the same rays as a baseline; the ratio illum/obvhs is printed.\n\nExamples:\n  \
+illum bench                          # scenes/bench-bunny.toml, all cores\n  illum bench --threads 1 --json\n  \
+illum bench --scene scenes/bench-sponza.toml")]
+pub struct Args {
+    /// Scene to measure (default: scenes/bench-bunny.toml)
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Worker threads; 0 or absent = all cores
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Timed runs per figure (the median is reported; at least 5)
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    /// Skip the obvhs baseline
+    #[arg(long)]
+    no_baseline: bool,
+    /// Print one JSON object instead of a table
+    #[arg(long)]
+    json: bool,
+}
+
+fn default_scene() -> PathBuf {
+    let here = PathBuf::from("scenes/bench-bunny.toml");
+    if here.is_file() {
+        return here;
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes/bench-bunny.toml")
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let path = a.scene.clone().unwrap_or_else(default_scene);
+    let scene = crate::load_scene(Some(&path)).with_context(|| format!("loading benchmark scene {}", path.display()))?;
+    let opts = BenchOptions { threads: a.threads, runs: a.runs, ao_rays: 16, baseline: !a.no_baseline };
+    let r = bench::run(&scene, &opts).map_err(anyhow::Error::msg)?;
+    if a.json {
+        let mut s = format!(
+            "{{\"scene\": {:?}, \"triangles\": {}, \"build_s\": {:.6}, \"bvh_bytes_per_tri\": {:.2}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}, \"render_s\": {:.6}, \"threads\": {}",
+            path.display().to_string(),
+            r.triangles,
+            r.illum.build_s,
+            r.bvh_bytes_per_tri,
+            r.illum.primary_mrays,
+            r.illum.shadow_mrays,
+            r.illum.ao_mrays,
+            r.render_s,
+            r.threads
+        );
+        if let Some(o) = r.obvhs {
+            s += &format!(
+                ", \"obvhs\": {{\"build_s\": {:.6}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}}}",
+                o.build_s, o.primary_mrays, o.shadow_mrays, o.ao_mrays
+            );
+        }
+        println!("{s}}}");
+        return Ok(());
+    }
+    println!("{}: {} triangles, {} threads", path.display(), r.triangles, r.threads);
+    println!("  BVH: {:.2} bytes/triangle, SAH cost {:.2}", r.bvh_bytes_per_tri, r.sah_cost);
+    println!("  rays per frame: {} primary, {} shadow, {} AO", r.rays.0, r.rays.1, r.rays.2);
+    println!("  {:<16} {:>12} {:>12} {:>8}", "", "illum", "obvhs", "ratio");
+    let row = |name: &str, a: f64, b: Option<f64>, unit: &str| match b {
+        Some(b) => println!("  {name:<16} {a:>9.3} {unit} {b:>9.3} {unit} {:>8.2}", a / b),
+        None => println!("  {name:<16} {a:>9.3} {unit}"),
+    };
+    let o = r.obvhs;
+    row("build (s)", r.illum.build_s, o.map(|o| o.build_s), "  ");
+    row("primary Mrays/s", r.illum.primary_mrays, o.map(|o| o.primary_mrays), "  ");
+    row("shadow Mrays/s", r.illum.shadow_mrays, o.map(|o| o.shadow_mrays), "  ");
+    row("AO Mrays/s", r.illum.ao_mrays, o.map(|o| o.ao_mrays), "  ");
+    println!("  full render: {:.4} s ({}×{}, {} spp)", r.render_s, scene.render.width, scene.render.height, scene.render.samples);
+    println!("  (build ratio: illum/obvhs seconds, lower is better; ray ratios: illum/obvhs, higher is better)");
+    Ok(())
+}

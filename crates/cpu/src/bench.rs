@@ -1,0 +1,234 @@
+//! `illum bench`: BVH build time and size, and ray throughput of the scene's own rays —
+//! primary (one per pixel centre), shadow (one per primary hit and light that faces it) and
+//! ambient-occlusion rays (16 cosine-distributed per primary hit) — each timed over whole
+//! frames (median of `runs` after a warm-up), plus the full render. The BVH crate `obvhs`
+//! (CWBVH, 8-wide) traces the very same rays in the same process as a baseline.
+
+use std::time::Instant;
+
+use glam::{Vec3, Vec3A};
+use illum_core::scene::{Scene, Shape};
+use rayon::prelude::*;
+
+use crate::accel::Bvh;
+use crate::render::{render, RenderOptions};
+use crate::sampling::{cosine_hemisphere, Rng};
+use crate::world::World;
+
+/// A ray with its interval, as the engines cast them.
+#[derive(Debug, Clone, Copy)]
+pub struct BenchRay {
+    pub origin: Vec3,
+    pub dir: Vec3,
+    pub t_max: f32,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct BenchOptions {
+    /// Worker threads; 0 = all cores.
+    pub threads: usize,
+    /// Timed runs per measurement (the median is reported); at least 5.
+    pub runs: usize,
+    /// Occlusion rays per primary hit.
+    pub ao_rays: u32,
+    /// Also measure the obvhs baseline.
+    pub baseline: bool,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        BenchOptions { threads: 0, runs: 5, ao_rays: 16, baseline: true }
+    }
+}
+
+/// Throughputs in millions of rays per second.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Throughput {
+    pub build_s: f64,
+    pub primary_mrays: f64,
+    pub shadow_mrays: f64,
+    pub ao_mrays: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct BenchReport {
+    pub triangles: usize,
+    pub bvh_bytes_per_tri: f64,
+    pub sah_cost: f64,
+    pub illum: Throughput,
+    pub obvhs: Option<Throughput>,
+    pub render_s: f64,
+    pub threads: usize,
+    pub rays: (usize, usize, usize),
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Median seconds of `runs` timed calls after one warm-up.
+fn time(runs: usize, mut f: impl FnMut() -> usize) -> f64 {
+    std::hint::black_box(f());
+    median(
+        (0..runs)
+            .map(|_| {
+                let t = Instant::now();
+                std::hint::black_box(f());
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
+}
+
+/// The rays of one frame: primary, and the shadow and AO rays spawned at primary hits.
+pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>, Vec<BenchRay>, Vec<BenchRay>) {
+    let (w, h) = (scene.render.width, scene.render.height);
+    let frame = scene.camera.frame(w, h);
+    let mut primary = Vec::with_capacity((w * h) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            primary.push(BenchRay {
+                origin: frame.origin,
+                dir: frame.direction(x as f32 + 0.5, y as f32 + 0.5),
+                t_max: f32::INFINITY,
+            });
+        }
+    }
+    let ao_dist = if scene.ambient.occlusion_distance.is_finite() { scene.ambient.occlusion_distance } else { 1.0 };
+    let (mut shadow, mut ao) = (Vec::new(), Vec::new());
+    for (i, r) in primary.iter().enumerate() {
+        let Some(hit) = world.intersect(r.origin, r.dir, 0.0, f32::INFINITY) else { continue };
+        let front = hit.ng.dot(-r.dir) > 0.0;
+        let (ng, n) = if front { (hit.ng, hit.ns) } else { (-hit.ng, -hit.ns) };
+        for light in &scene.lights {
+            let Some(ls) = light.sample(hit.p) else { continue };
+            if n.dot(ls.l) <= 0.0 {
+                continue;
+            }
+            let o = world.offset(hit.p, ng, ls.l);
+            let t_max = if ls.distance.is_finite() { (hit.p + ls.l * ls.distance - o).length() * (1.0 - 1e-6) } else { f32::INFINITY };
+            shadow.push(BenchRay { origin: o, dir: ls.l, t_max });
+        }
+        let mut rng = Rng::new(scene.render.seed, i as u64, 0);
+        for _ in 0..ao_rays {
+            let d = cosine_hemisphere(n, rng.next_2d());
+            ao.push(BenchRay { origin: world.offset(hit.p, ng, d), dir: d, t_max: ao_dist });
+        }
+    }
+    (primary, shadow, ao)
+}
+
+/// The scene's finite surfaces as triangles (quads split in two), for the triangle-only baseline.
+fn scene_triangles(scene: &Scene) -> Vec<[Vec3; 3]> {
+    let mut tris = Vec::new();
+    for o in &scene.objects {
+        match &o.shape {
+            Shape::Mesh(m) => tris.extend((0..m.triangles.len()).map(|i| m.triangle(i))),
+            Shape::Quad { corner, edge1, edge2 } => {
+                let (a, b, c, d) = (*corner, *corner + *edge1, *corner + *edge1 + *edge2, *corner + *edge2);
+                tris.push([a, b, c]);
+                tris.push([a, c, d]);
+            }
+            _ => {}
+        }
+    }
+    tris
+}
+
+fn mrays(n: usize, s: f64) -> f64 {
+    n as f64 / s / 1e6
+}
+
+/// Runs the benchmark on `scene`.
+pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build().map_err(|e| e.to_string())?;
+    let threads = pool.current_num_threads();
+    let runs = opts.runs.max(5);
+    pool.install(|| {
+        let world = World::new(scene);
+        let mesh_tris: Vec<[Vec3; 3]> = scene
+            .objects
+            .iter()
+            .filter_map(|o| if let Shape::Mesh(m) = &o.shape { Some(m) } else { None })
+            .flat_map(|m| (0..m.triangles.len()).map(|i| m.triangle(i)))
+            .collect();
+        let build_s = time(runs, || Bvh::build(&mesh_tris).node_count());
+        let bvh = &world.bvh;
+        let n_tri = mesh_tris.len().max(1);
+        let (primary, shadow, ao) = frame_rays(scene, &world, opts.ao_rays);
+        const CHUNK: usize = 1024; // rays per rayon task: coarse enough to amortise scheduling
+        let closest = |rays: &[BenchRay]| {
+            rays.par_chunks(CHUNK)
+                .map(|c| c.iter().filter(|r| world.intersect(r.origin, r.dir, 0.0, r.t_max).is_some()).count())
+                .sum::<usize>()
+        };
+        let any = |rays: &[BenchRay]| {
+            rays.par_chunks(CHUNK).map(|c| c.iter().filter(|r| world.occluded(r.origin, r.dir, 0.0, r.t_max)).count()).sum::<usize>()
+        };
+        let illum = Throughput {
+            build_s,
+            primary_mrays: mrays(primary.len(), time(runs, || closest(&primary))),
+            shadow_mrays: mrays(shadow.len(), time(runs, || any(&shadow))),
+            ao_mrays: mrays(ao.len(), time(runs, || any(&ao))),
+        };
+
+        let obvhs = opts.baseline.then(|| {
+            use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+            use obvhs::ray::{Ray, RayHit};
+            use obvhs::triangle::Triangle;
+            let tris: Vec<Triangle> = scene_triangles(scene)
+                .into_iter()
+                .map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() })
+                .collect();
+            let params = obvhs::BvhBuildParams::medium_build();
+            let mesh_only: Vec<Triangle> = mesh_tris.iter().map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
+            let build_s = time(runs, || build_cwbvh_from_tris(&mesh_only, params, &mut Default::default()).nodes.len());
+            let cw = build_cwbvh_from_tris(&tris, params, &mut Default::default());
+            // Triangles in BVH order, as the obvhs examples do, so the callback indexes directly.
+            let ordered: Vec<Triangle> = cw.primitive_indices.iter().map(|&i| tris[i as usize]).collect();
+            let to_ray = |r: &BenchRay| Ray::new(Vec3A::from(r.origin), Vec3A::from(r.dir), 0.0, r.t_max.min(f32::MAX));
+            let closest = |rays: &[BenchRay]| {
+                rays.par_chunks(CHUNK)
+                    .map(|c| {
+                        c.iter()
+                            .filter(|r| {
+                                let mut hit = RayHit::none();
+                                cw.ray_traverse(to_ray(r), &mut hit, |ray, id| ordered[id].intersect(ray))
+                            })
+                            .count()
+                    })
+                    .sum::<usize>()
+            };
+            let any = |rays: &[BenchRay]| {
+                rays.par_chunks(CHUNK)
+                    .map(|c| c.iter().filter(|r| !cw.ray_traverse_miss(to_ray(r), |ray, id| ordered[id].intersect(ray))).count())
+                    .sum::<usize>()
+            };
+            Throughput {
+                build_s,
+                primary_mrays: mrays(primary.len(), time(runs, || closest(&primary))),
+                shadow_mrays: mrays(shadow.len(), time(runs, || any(&shadow))),
+                ao_mrays: mrays(ao.len(), time(runs, || any(&ao))),
+            }
+        });
+
+        let render_s = median(
+            (0..runs)
+                .map(|_| {
+                    render(scene, &world, &RenderOptions { threads, ..Default::default() }).map(|o| o.seconds).unwrap_or(f64::NAN)
+                })
+                .collect(),
+        );
+        Ok(BenchReport {
+            triangles: mesh_tris.len(),
+            bvh_bytes_per_tri: bvh.bytes() as f64 / n_tri as f64,
+            sah_cost: bvh.sah_cost() as f64,
+            illum,
+            obvhs,
+            render_s,
+            threads,
+            rays: (primary.len(), shadow.len(), ao.len()),
+        })
+    })
+}
