@@ -2,6 +2,7 @@
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{bail, Context};
@@ -9,6 +10,7 @@ use illum_core::image;
 use illum_core::scene::{Engine, Scene};
 use illum_core::shading::Convention;
 use illum_core::tonemap::Tonemap;
+use illum_cpu::render::RenderError;
 use illum_cpu::{RenderOptions, World};
 
 #[derive(clap::Args)]
@@ -46,6 +48,47 @@ pub struct Args {
     /// Worker threads; 0 or absent = all cores
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// On Ctrl-C, write the tiles finished so far (the rest black) instead of nothing
+    #[arg(long)]
+    partial: bool,
+}
+
+/// Set by the SIGINT handler; the frame loop polls it between pixels.
+static CANCEL: AtomicBool = AtomicBool::new(false);
+
+/// Exit status after SIGINT, as shells report it (128 + signal 2).
+pub const EXIT_INTERRUPTED: i32 = 130;
+
+/// MemAvailable from /proc/meminfo, bytes (None where unknown). `ILLUM_MAX_MEMORY` (bytes)
+/// overrides it, to cap illum below what the machine has (and to test the refusal).
+fn available_memory() -> Option<u64> {
+    if let Some(v) = std::env::var("ILLUM_MAX_MEMORY").ok().and_then(|v| v.parse().ok()) {
+        return Some(v);
+    }
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Refuses a render whose frame buffers and BVH would not fit in memory, before allocating.
+fn check_memory(scene: &Scene) -> anyhow::Result<()> {
+    // ~80 bytes per triangle for the BVH and shading data (measured 74.5 B/tri on the bunny),
+    // plus the scene's own copy of positions and indices (~40 B/tri).
+    let need = illum_cpu::render::frame_bytes(scene.render.width, scene.render.height) + scene.triangle_count() as u64 * 120;
+    if let Some(avail) = available_memory() {
+        if need > avail {
+            bail!(
+                "this render needs about {:.1} GiB ({}×{} frame buffers and {} triangles) but only {:.1} GiB of memory is available; lower --width/--height",
+                need as f64 / (1u64 << 30) as f64,
+                scene.render.width,
+                scene.render.height,
+                scene.triangle_count(),
+                avail as f64 / (1u64 << 30) as f64
+            );
+        }
+    }
+    Ok(())
 }
 
 fn apply_overrides(s: &mut Scene, a: &Args) -> anyhow::Result<()> {
@@ -88,6 +131,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     image::file_kind(&a.output).map_err(anyhow::Error::msg)?;
     let mut scene = crate::load_scene(a.scene.as_deref())?;
     apply_overrides(&mut scene, &a)?;
+    check_memory(&scene)?;
+    let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::SeqCst));
     let t0 = Instant::now();
     let world = World::new(&scene);
     let build_s = t0.elapsed().as_secs_f64();
@@ -108,11 +153,24 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             b.set_position(done);
         }
     };
-    let opts = RenderOptions { threads: a.threads, progress: Some(&progress), cancel: None };
-    let out = illum_cpu::render(&scene, &world, &opts)?;
+    let opts = RenderOptions { threads: a.threads, progress: Some(&progress), cancel: Some(&CANCEL) };
+    let result = illum_cpu::render(&scene, &world, &opts);
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
+    let out = match result {
+        Ok(out) => out,
+        Err(RenderError::Cancelled(partial)) => {
+            if a.partial {
+                image::save(&partial, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?;
+                eprintln!("interrupted: wrote a PARTIAL image (unfinished tiles are black) → {}", a.output.display());
+            } else {
+                eprintln!("interrupted: nothing written ({} left as it was)", a.output.display());
+            }
+            std::process::exit(EXIT_INTERRUPTED);
+        }
+        Err(e) => return Err(e.into()),
+    };
     image::save(&out.image, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?;
     eprintln!(
         "{}×{} {} ({}), {} spp, {} threads: {:.3} s render (+{:.3} s BVH), {:.2} M rays/s → {}",

@@ -152,3 +152,40 @@ fn unavailable_engine_is_refused_clearly() {
     assert_eq!(out.status.code(), Some(1));
     assert!(err.contains("s.toml:4: render.engine:"), "{err}");
 }
+
+#[test]
+fn render_that_does_not_fit_in_memory_is_refused_before_allocating() {
+    let dir = tmpdir("mem");
+    let out = Command::new(env!("CARGO_BIN_EXE_illum"))
+        .args(["render", "--width", "4000", "--height", "4000", "-o", "m.png"])
+        .env("ILLUM_MAX_MEMORY", "100000000")
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("needs about") && err.contains("GiB"), "{err}");
+    assert!(!dir.join("m.png").exists());
+}
+
+#[test]
+fn sigint_stops_the_render_with_status_130_and_keeps_the_old_file() {
+    let dir = tmpdir("sigint");
+    std::fs::write(dir.join("out.png"), b"old").unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_illum"))
+        .args(["render", "--width", "3000", "--height", "3000", "--samples", "64", "-o", "out.png"])
+        .current_dir(&dir)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let sent = std::time::Instant::now();
+    Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let status = child.wait().unwrap();
+    // "Within a second": one pixel's work after the flag, plus process exit.
+    assert!(sent.elapsed().as_secs_f64() < 1.0, "took {:?}", sent.elapsed());
+    assert_eq!(status.code(), Some(130));
+    assert_eq!(std::fs::read(dir.join("out.png")).unwrap(), b"old");
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}

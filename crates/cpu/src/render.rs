@@ -35,9 +35,10 @@ pub struct RenderOutput {
     pub threads: usize,
 }
 
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum RenderError {
-    Cancelled,
+    /// Stopped by the cancel flag; carries the tiles finished so far (the rest black).
+    Cancelled(Box<Image>),
     Unsupported(String),
     Threads(String),
 }
@@ -45,7 +46,7 @@ pub enum RenderError {
 impl std::fmt::Display for RenderError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            RenderError::Cancelled => write!(f, "render cancelled"),
+            RenderError::Cancelled(_) => write!(f, "render cancelled"),
             RenderError::Unsupported(s) | RenderError::Threads(s) => write!(f, "{s}"),
         }
     }
@@ -90,7 +91,7 @@ pub fn render_with(scene: &Scene, integrator: &dyn Integrator, opts: &RenderOpti
                     return None;
                 }
                 let mut local_rays = 0u64;
-                let px = render_tile(scene, &frame, integrator, tx, ty, &mut local_rays);
+                let px = render_tile(scene, &frame, integrator, tx, ty, &mut local_rays, &cancelled)?;
                 rays.fetch_add(local_rays, Ordering::Relaxed);
                 let n = done.fetch_add(px.len() as u64, Ordering::Relaxed) + px.len() as u64;
                 if let Some(p) = opts.progress {
@@ -100,12 +101,10 @@ pub fn render_with(scene: &Scene, integrator: &dyn Integrator, opts: &RenderOpti
             })
             .collect()
     });
-    if cancelled() || results.iter().any(|r| r.is_none()) {
-        return Err(RenderError::Cancelled);
-    }
+    let complete = results.iter().all(|r| r.is_some());
     let mut image = Image::new(w, h);
     for (&(tx, ty), px) in tiles.iter().zip(results) {
-        let px = px.unwrap_or_default();
+        let Some(px) = px else { continue };
         let (x0, y0) = (tx * TILE, ty * TILE);
         let tw = TILE.min(w - x0);
         for (k, v) in px.into_iter().enumerate() {
@@ -113,10 +112,21 @@ pub fn render_with(scene: &Scene, integrator: &dyn Integrator, opts: &RenderOpti
             image.set(x, y, v);
         }
     }
+    if !complete {
+        return Err(RenderError::Cancelled(Box::new(image)));
+    }
     Ok(RenderOutput { image, rays: rays.into_inner(), seconds: start.elapsed().as_secs_f64(), threads })
 }
 
-fn render_tile(scene: &Scene, frame: &CameraFrame, integrator: &dyn Integrator, tx: u32, ty: u32, rays: &mut u64) -> Vec<Vec3> {
+fn render_tile(
+    scene: &Scene,
+    frame: &CameraFrame,
+    integrator: &dyn Integrator,
+    tx: u32,
+    ty: u32,
+    rays: &mut u64,
+    cancelled: &dyn Fn() -> bool,
+) -> Option<Vec<Vec3>> {
     let (w, h) = (scene.render.width, scene.render.height);
     let (x0, y0) = (tx * TILE, ty * TILE);
     let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
@@ -124,6 +134,9 @@ fn render_tile(scene: &Scene, frame: &CameraFrame, integrator: &dyn Integrator, 
     let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
     for y in y0..y1 {
         for x in x0..x1 {
+            if cancelled() {
+                return None;
+            }
             let pixel = y as u64 * w as u64 + x as u64;
             let mut sum = Vec3::ZERO;
             for s in 0..spp {
@@ -142,5 +155,12 @@ fn render_tile(scene: &Scene, frame: &CameraFrame, integrator: &dyn Integrator, 
             out.push(sum / spp as f32);
         }
     }
-    out
+    Some(out)
+}
+
+/// Bytes the CPU frame loop needs for a W×H frame: the tile results and the image (f32 RGB
+/// each) and the 8-bit copy a PNG writer makes.
+pub fn frame_bytes(width: u32, height: u32) -> u64 {
+    let px = width as u64 * height as u64;
+    px * (12 + 12 + 3)
 }

@@ -128,18 +128,6 @@ impl World {
     pub fn intersect(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Option<Hit> {
         let mut best_t = t_max;
         let mut hit: Option<Hit> = None;
-        let ray = Ray { origin, dir };
-        if let Some(h) = self.bvh.intersect(&ray, t_min, best_t) {
-            best_t = h.t;
-            let v = &self.tris[h.prim as usize];
-            let s = &self.tri_shading[h.prim as usize];
-            let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * s.sign;
-            let w = 1.0 - h.u - h.v;
-            let ns = (s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v).normalize_or_zero();
-            let ns = if ns == Vec3::ZERO { ng } else if ns.dot(ng) < 0.0 { -ns } else { ns };
-            let p = v[0] * w + v[1] * h.u + v[2] * h.v;
-            hit = Some(Hit { t: h.t, p, ng, ns, material: s.material });
-        }
         for s in &self.spheres {
             if let Some(t) = intersect_sphere(s.center, s.radius, origin, dir, t_min, best_t) {
                 best_t = t;
@@ -164,6 +152,18 @@ impl World {
                     hit = Some(Hit { t, p, ng: pl.normal, ns: pl.normal, material: pl.material });
                 }
             }
+        }
+        // The analytic shapes go first: a hit there (a floor, say) shortens the BVH's interval.
+        let ray = Ray { origin, dir };
+        if let Some(h) = self.bvh.intersect(&ray, t_min, best_t) {
+            let v = &self.tris[h.prim as usize];
+            let s = &self.tri_shading[h.prim as usize];
+            let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * s.sign;
+            let w = 1.0 - h.u - h.v;
+            let ns = (s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v).normalize_or_zero();
+            let ns = if ns == Vec3::ZERO { ng } else if ns.dot(ng) < 0.0 { -ns } else { ns };
+            let p = v[0] * w + v[1] * h.u + v[2] * h.v;
+            hit = Some(Hit { t: h.t, p, ng, ns, material: s.material });
         }
         hit
     }
