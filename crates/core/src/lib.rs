@@ -10,5 +10,8 @@ pub mod scene;
 pub mod shading;
 pub mod tonemap;
 
+#[cfg(test)]
+mod props;
+
 pub use glam;
 pub use scene::{Scene, SceneError};

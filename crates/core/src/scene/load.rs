@@ -81,7 +81,7 @@ pub fn load_str(text: &str, file: &str, format: Format, base_dir: Option<&Path>)
     }
     top.finish()?;
 
-    let scene = Scene { render, camera, ambient, materials, objects, lights, source: None, warnings };
+    let scene = Scene { render, camera, ambient, materials, declared_materials: declared, objects, lights, source: None, warnings };
     if scene.ambient.irradiance == AmbientIrradiance::Auto {
         if let Err(msg) = crate::ambient::check_auto(&scene) {
             let off = root_key_offset(&root, "ambient");
@@ -245,7 +245,10 @@ fn read_object(
             let mat = material_index(t, materials, declared, true)?.unwrap_or(0);
             let point = t.vec3("point", Some(Vec3::ZERO))?;
             let normal = t.direction("normal", None)?;
-            (Shape::Plane { point: m.transform_point3(point), normal: (normal_m * normal).normalize() }, mat)
+            let n = normal_m * normal;
+            // Keep an already-unit normal bit for bit (saved scenes round-trip exactly).
+            let n = if (n.length() - 1.0).abs() < 1e-6 { n } else { n.normalize() };
+            (Shape::Plane { point: m.transform_point3(point), normal: n }, mat)
         }
         "quad" => {
             let mat = material_index(t, materials, declared, true)?.unwrap_or(0);
@@ -264,7 +267,15 @@ fn read_object(
             let smooth = t.bool("smooth", true)?;
             let path = base.join(&file);
             let opts = obj::MeshOptions { smooth, world_from_object: m, material_override: over };
-            let mesh: Mesh = obj::load(&path, &opts, materials, warnings).map_err(|e| t.err("file", e))?;
+            let mut mesh: Mesh = obj::load(&path, &opts, materials, warnings).map_err(|e| t.err("file", e))?;
+            mesh.source = Some(super::MeshSource {
+                file,
+                smooth,
+                translate,
+                rotate,
+                scale,
+                material: over.map(|i| materials[i as usize].name.clone()),
+            });
             (Shape::Mesh(Arc::new(mesh)), over.unwrap_or(0))
         }
     };
@@ -292,7 +303,7 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
                 let inner = t.num_in("inner", Some(0.75 * cutoff), &format!("in 0 ..< cutoff = {cutoff} (degrees)"), |x| {
                     (0.0..cutoff).contains(&x)
                 })?;
-                Falloff::Smooth { inner: (inner as f32).to_radians() }
+                Falloff::Smooth { inner: inner.to_radians() as f32 } // f64 first: exact round trip
             } else {
                 if t.has("inner") {
                     return Err(t.err("inner", "applies only with falloff = \"smooth\""));
@@ -302,7 +313,7 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
             LightKind::Spot {
                 position: t.vec3("position", None)?,
                 direction: t.direction("direction", None)?,
-                cutoff: (cutoff as f32).to_radians(),
+                cutoff: cutoff.to_radians() as f32,
                 exponent: t.num_in("exponent", Some(0.0), "≥ 0", |x| x >= 0.0)? as f32,
                 power: power(t)?,
                 falloff,

@@ -5,6 +5,7 @@
 
 mod load;
 pub mod obj;
+mod save;
 pub mod tree;
 
 use std::path::PathBuf;
@@ -13,6 +14,7 @@ use std::sync::Arc;
 use glam::{Mat4, Vec3};
 
 pub use load::{load_file, load_str, Format};
+pub use save::to_toml;
 pub use tree::SceneError;
 
 use crate::camera::Camera;
@@ -125,6 +127,22 @@ pub struct Mesh {
     pub triangles: Vec<[u32; 3]>,
     /// Per-triangle index into [`Scene::materials`].
     pub materials: Vec<u32>,
+    /// Where it came from, as the scene file wrote it (for saving the scene back).
+    pub source: Option<MeshSource>,
+}
+
+/// A mesh object as written in a scene file: the file and the transform baked into the mesh.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshSource {
+    /// The path as written (relative to the scene file).
+    pub file: String,
+    pub smooth: bool,
+    pub translate: Vec3,
+    /// Degrees, applied X then Y then Z.
+    pub rotate: Vec3,
+    pub scale: Vec3,
+    /// The scene material that overrides the file's, by name.
+    pub material: Option<String>,
 }
 
 impl Mesh {
@@ -161,6 +179,9 @@ pub struct Scene {
     pub camera: Camera,
     pub ambient: Ambient,
     pub materials: Vec<Material>,
+    /// The first `declared_materials` materials are the file's `[[material]]`s; the others
+    /// come from meshes (MTL) and are recreated when the mesh is loaded again.
+    pub declared_materials: usize,
     pub objects: Vec<Object>,
     pub lights: Vec<Light>,
     /// Where the scene was loaded from (relative mesh paths resolve against its folder).

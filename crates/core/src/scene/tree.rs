@@ -383,6 +383,10 @@ impl<'s, 'n> Table<'s, 'n> {
         if !(len > 1e-12) || !len.is_finite() {
             return Err(self.err(key, "must be a non-zero direction, got [0, 0, 0]"));
         }
+        // Already unit (as a saved scene writes it): keep the bits, so saving round-trips.
+        if (len - 1.0).abs() < 1e-6 {
+            return Ok(d);
+        }
         Ok(d / len)
     }
 
