@@ -26,6 +26,10 @@ pub struct Args {
     /// Skip the obvhs baseline
     #[arg(long)]
     no_baseline: bool,
+    /// Measure a procedurally displaced sphere of about this many triangles instead of a scene
+    /// file (e.g. 1000000)
+    #[arg(long, conflicts_with = "scene")]
+    procedural: Option<usize>,
     /// Print one JSON object instead of a table
     #[arg(long)]
     json: bool,
@@ -40,8 +44,14 @@ fn default_scene() -> PathBuf {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let path = a.scene.clone().unwrap_or_else(default_scene);
-    let scene = crate::load_scene(Some(&path)).with_context(|| format!("loading benchmark scene {}", path.display()))?;
+    let (path, scene) = match a.procedural {
+        Some(n) => (PathBuf::from(format!("<displaced sphere, {n} triangles>")), bench::displaced_sphere_scene(n)),
+        None => {
+            let path = a.scene.clone().unwrap_or_else(default_scene);
+            let scene = crate::load_scene(Some(&path)).with_context(|| format!("loading benchmark scene {}", path.display()))?;
+            (path, scene)
+        }
+    };
     let opts = BenchOptions { threads: a.threads, runs: a.runs, ao_rays: 16, baseline: !a.no_baseline };
     let r = bench::run(&scene, &opts).map_err(anyhow::Error::msg)?;
     if a.json {

@@ -232,3 +232,48 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
         })
     })
 }
+
+/// A scene with one procedurally displaced, finely tessellated sphere of about `triangles`
+/// triangles (a UV sphere, 4r² triangles for r rings), a point and a directional light, for
+/// measuring build time and scale without a mesh file.
+pub fn displaced_sphere_scene(triangles: usize) -> Scene {
+    use illum_core::light::{Light, LightKind};
+    use illum_core::scene::{Mesh, Object};
+    use std::sync::Arc;
+    let rings = ((triangles as f64 / 4.0).sqrt().ceil() as u32).max(4);
+    let segs = 2 * rings;
+    let mut mesh = Mesh::default();
+    for i in 0..=rings {
+        let theta = std::f32::consts::PI * i as f32 / rings as f32;
+        for j in 0..segs {
+            let phi = std::f32::consts::TAU * j as f32 / segs as f32;
+            // Bumps at several frequencies so the BVH sees real relief, not a smooth ball.
+            let r = 1.0 + 0.04 * (13.0 * theta).sin() * (11.0 * phi).cos() + 0.01 * (57.0 * theta).sin() * (61.0 * phi).sin();
+            mesh.positions.push(Vec3::new(r * theta.sin() * phi.cos(), r * theta.cos(), r * theta.sin() * phi.sin()));
+        }
+    }
+    let idx = |i: u32, j: u32| i * segs + (j % segs);
+    for i in 0..rings {
+        for j in 0..segs {
+            let (a, b, c, d) = (idx(i, j), idx(i, j + 1), idx(i + 1, j), idx(i + 1, j + 1));
+            mesh.triangles.push([a, c, b]);
+            mesh.triangles.push([b, c, d]);
+        }
+    }
+    mesh.materials = vec![0; mesh.triangles.len()];
+    illum_core::scene::obj::compute_vertex_normals(&mut mesh);
+    let mut scene = illum_core::demo::load("lecture").unwrap_or_else(|e| panic!("built-in scene: {e}"));
+    scene.render.width = 1280;
+    scene.render.height = 720;
+    scene.objects.retain(|o| matches!(o.shape, Shape::Plane { .. }));
+    scene.objects.push(Object { shape: Shape::Mesh(Arc::new(mesh)), material: 0, flip: false });
+    scene.camera.look_at = Vec3::new(0.0, 0.0, 0.0);
+    scene.camera.position = Vec3::new(0.5, 1.2, 3.2);
+    for o in &mut scene.objects {
+        if let Shape::Plane { point, .. } = &mut o.shape {
+            *point = Vec3::new(0.0, -1.1, 0.0);
+        }
+    }
+    scene.lights.push(Light { kind: LightKind::Directional { direction: Vec3::new(-0.3, -1.0, -0.4).normalize(), irradiance: 0.8 }, color: Vec3::ONE, shadows: true });
+    scene
+}
