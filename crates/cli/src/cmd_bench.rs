@@ -67,11 +67,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             r.render_s,
             r.threads
         );
-        if let Some(o) = r.obvhs {
-            s += &format!(
-                ", \"obvhs\": {{\"build_s\": {:.6}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}}}",
-                o.build_s, o.primary_mrays, o.shadow_mrays, o.ao_mrays
-            );
+        for (name, b) in [("obvhs", r.obvhs), ("embree", r.embree)] {
+            if let Some(o) = b {
+                s += &format!(
+                    ", \"{name}\": {{\"build_s\": {:.6}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}}}",
+                    o.build_s, o.primary_mrays, o.shadow_mrays, o.ao_mrays
+                );
+            }
         }
         println!("{s}}}");
         return Ok(());
@@ -79,17 +81,22 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     println!("{}: {} triangles, {} threads", path.display(), r.triangles, r.threads);
     println!("  BVH: {:.2} bytes/triangle, SAH cost {:.2}", r.bvh_bytes_per_tri, r.sah_cost);
     println!("  rays per frame: {} primary, {} shadow, {} AO", r.rays.0, r.rays.1, r.rays.2);
-    println!("  {:<16} {:>12} {:>12} {:>8}", "", "illum", "obvhs", "ratio");
-    let row = |name: &str, a: f64, b: Option<f64>, unit: &str| match b {
-        Some(b) => println!("  {name:<16} {a:>9.3} {unit} {b:>9.3} {unit} {:>8.2}", a / b),
-        None => println!("  {name:<16} {a:>9.3} {unit}"),
+    let cell = |x: Option<f64>| x.map(|x| format!("{x:>10.3}")).unwrap_or_else(|| format!("{:>10}", "—"));
+    let ratio = |a: f64, b: Option<f64>| b.map(|b| format!("{:>8.2}", a / b)).unwrap_or_else(|| format!("{:>8}", "—"));
+    println!("  {:<16} {:>10} {:>10} {:>8} {:>10} {:>8}", "", "illum", "obvhs", "ratio", "embree", "ratio");
+    let row = |name: &str, f: fn(&illum_cpu::bench::Throughput) -> f64| {
+        let a = f(&r.illum);
+        let (o, e) = (r.obvhs.as_ref().map(f), r.embree.as_ref().map(f));
+        println!("  {name:<16} {a:>10.3} {} {} {} {}", cell(o), ratio(a, o), cell(e), ratio(a, e));
     };
-    let o = r.obvhs;
-    row("build (s)", r.illum.build_s, o.map(|o| o.build_s), "  ");
-    row("primary Mrays/s", r.illum.primary_mrays, o.map(|o| o.primary_mrays), "  ");
-    row("shadow Mrays/s", r.illum.shadow_mrays, o.map(|o| o.shadow_mrays), "  ");
-    row("AO Mrays/s", r.illum.ao_mrays, o.map(|o| o.ao_mrays), "  ");
+    row("build (s)", |t| t.build_s);
+    row("primary Mrays/s", |t| t.primary_mrays);
+    row("shadow Mrays/s", |t| t.shadow_mrays);
+    row("AO Mrays/s", |t| t.ao_mrays);
     println!("  full render: {:.4} s ({}×{}, {} spp)", r.render_s, scene.render.width, scene.render.height, scene.render.samples);
-    println!("  (build ratio: illum/obvhs seconds, lower is better; ray ratios: illum/obvhs, higher is better)");
+    println!("  (ratios are illum/baseline: for build seconds lower is better, for rays/s higher is better)");
+    if r.embree.is_none() {
+        println!("  (Embree: build with --features embree-baseline, needs libembree-dev)");
+    }
     Ok(())
 }

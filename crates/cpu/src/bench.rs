@@ -57,6 +57,8 @@ pub struct BenchReport {
     pub sah_cost: f64,
     pub illum: Throughput,
     pub obvhs: Option<Throughput>,
+    /// Embree 3 on the same triangles and rays (feature `embree-baseline`).
+    pub embree: Option<Throughput>,
     pub render_s: f64,
     pub threads: usize,
     pub rays: (usize, usize, usize),
@@ -68,7 +70,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Median seconds of `runs` timed calls after one warm-up.
-fn time(runs: usize, mut f: impl FnMut() -> usize) -> f64 {
+pub(crate) fn time(runs: usize, mut f: impl FnMut() -> usize) -> f64 {
     std::hint::black_box(f());
     median(
         (0..runs)
@@ -213,6 +215,10 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             }
         });
 
+        #[cfg(feature = "embree-baseline")]
+        let embree = opts.baseline.then(|| crate::bench_embree::measure(&scene_triangles(scene), &primary, &shadow, &ao, runs));
+        #[cfg(not(feature = "embree-baseline"))]
+        let embree = None;
         let render_s = median(
             (0..runs)
                 .map(|_| {
@@ -226,6 +232,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             sah_cost: bvh.sah_cost() as f64,
             illum,
             obvhs,
+            embree,
             render_s,
             threads,
             rays: (primary.len(), shadow.len(), ao.len()),

@@ -3,6 +3,8 @@
 
 pub mod accel;
 pub mod bench;
+#[cfg(feature = "embree-baseline")]
+pub mod bench_embree;
 pub mod render;
 pub mod sampling;
 pub mod trace;
