@@ -100,13 +100,10 @@ pub fn stratified_2d(s: u32, n: u32, key: u32, rng: &mut Rng) -> Vec2 {
     }
 }
 
-/// An orthonormal basis (t, b) with t × b = n (Duff et al. 2017, "Building an Orthonormal
-/// Basis, Revisited": branchless and exact for unit n).
+/// An orthonormal basis (t, b) with t × b = n (Duff et al. 2017); lives in
+/// `illum_core::shading` beside the lobe samplers that use it.
 pub fn basis(n: Vec3) -> (Vec3, Vec3) {
-    let sign = 1f32.copysign(n.z);
-    let a = -1.0 / (sign + n.z);
-    let b = n.x * n.y * a;
-    (Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x), Vec3::new(b, sign + n.y * n.y * a, -n.y))
+    illum_core::shading::basis(n)
 }
 
 /// Cosine-weighted direction on the hemisphere around unit `n` (Malley's method):

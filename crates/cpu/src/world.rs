@@ -1,10 +1,14 @@
 //! The scene's geometry prepared for ray casting: one BVH over every mesh triangle, plus the
-//! analytic shapes (spheres, quads, planes) tested exactly.
+//! analytic shapes (spheres, quads, planes) tested exactly; and the area lights (emitters):
+//! every sphere, quad or mesh whose material has emission > 0.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use illum_core::scene::{Scene, Shape};
 
 use crate::accel::{Bvh, Ray};
+
+/// `Hit::light` of a surface that is not an area light.
+pub const NO_LIGHT: u32 = u32::MAX;
 
 /// A ray-surface intersection.
 #[derive(Debug, Clone, Copy)]
@@ -17,6 +21,8 @@ pub struct Hit {
     /// Shading normal on the same side as `ng`, unit.
     pub ns: Vec3,
     pub material: u32,
+    /// Index into [`World::emitters`] of the area light this surface belongs to, or [`NO_LIGHT`].
+    pub light: u32,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -26,6 +32,7 @@ struct Sphere {
     material: u32,
     /// +1 outward normal, −1 when flipped.
     sign: f32,
+    light: u32,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -37,6 +44,7 @@ struct Quad {
     n_scaled: Vec3,
     normal: Vec3,
     material: u32,
+    light: u32,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -54,6 +62,7 @@ struct TriShading {
     material: u32,
     /// ±1: flips the winding normal.
     sign: f32,
+    light: u32,
 }
 
 pub struct World {
@@ -63,6 +72,8 @@ pub struct World {
     spheres: Vec<Sphere>,
     quads: Vec<Quad>,
     planes: Vec<Plane>,
+    /// The area lights, in scene object order.
+    pub emitters: Vec<Emitter>,
     /// A length that sizes the scene (bounds radius and camera distance): ray offsets scale with it.
     pub scale: f32,
 }
@@ -77,27 +88,68 @@ impl World {
         let mut tris = Vec::new();
         let mut tri_shading = Vec::new();
         let (mut spheres, mut quads, mut planes) = (Vec::new(), Vec::new(), Vec::new());
+        let mut emitters = Vec::new();
+        let emission = |mat: u32| scene.materials.get(mat as usize).map(|m| m.emission).unwrap_or(Vec3::ZERO);
+        let emits = |mat: u32| emission(mat).max_element() > 0.0;
         for o in &scene.objects {
             let sign = if o.flip { -1.0 } else { 1.0 };
+            let next_light = emitters.len() as u32;
             match &o.shape {
-                Shape::Sphere { center, radius } => spheres.push(Sphere { center: *center, radius: *radius, material: o.material, sign }),
+                Shape::Sphere { center, radius } => {
+                    let light = if emits(o.material) {
+                        emitters.push(Emitter {
+                            shape: EmitterShape::Sphere { center: *center, radius: *radius, sign },
+                            emission: emission(o.material),
+                        });
+                        next_light
+                    } else {
+                        NO_LIGHT
+                    };
+                    spheres.push(Sphere { center: *center, radius: *radius, material: o.material, sign, light })
+                }
                 Shape::Quad { corner, edge1, edge2 } => {
                     let n = edge1.cross(*edge2);
-                    quads.push(Quad {
-                        corner: *corner,
-                        edge1: *edge1,
-                        edge2: *edge2,
-                        n_scaled: n / n.length_squared(),
-                        normal: n.normalize() * sign,
-                        material: o.material,
-                    })
+                    let normal = n.normalize() * sign;
+                    let light = if emits(o.material) {
+                        let shape = EmitterShape::Quad { corner: *corner, edge1: *edge1, edge2: *edge2, normal, area: n.length() };
+                        emitters.push(Emitter { shape, emission: emission(o.material) });
+                        next_light
+                    } else {
+                        NO_LIGHT
+                    };
+                    quads.push(Quad { corner: *corner, edge1: *edge1, edge2: *edge2, n_scaled: n / n.length_squared(), normal, material: o.material, light })
                 }
                 Shape::Plane { point, normal } => planes.push(Plane { point: *point, normal: *normal * sign, material: o.material }),
                 Shape::Mesh(m) => {
+                    let (mut etris, mut elist, mut cdf) = (Vec::new(), Vec::new(), Vec::new());
+                    let mut area = 0.0f64;
+                    for i in 0..m.triangles.len() {
+                        if emits(m.materials[i]) {
+                            let v = m.triangle(i);
+                            let a = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length() as f64;
+                            if a > 0.0 {
+                                area += a;
+                                etris.push(v);
+                                elist.push(emission(m.materials[i]));
+                                cdf.push(area);
+                            }
+                        }
+                    }
+                    let light = if etris.is_empty() {
+                        NO_LIGHT
+                    } else {
+                        let cdf = cdf.iter().map(|c| (c / area) as f32).collect();
+                        emitters.push(Emitter {
+                            shape: EmitterShape::Mesh { tris: etris, emission: elist, cdf, area: area as f32, sign },
+                            emission: Vec3::ZERO,
+                        });
+                        next_light
+                    };
                     for (i, t) in m.triangles.iter().enumerate() {
                         tris.push(m.triangle(i));
                         let n = if m.normals.is_empty() { [Vec3::ZERO; 3] } else { t.map(|k| m.normals[k as usize]) };
-                        tri_shading.push(TriShading { n, material: m.materials[i], sign });
+                        let l = if emits(m.materials[i]) { light } else { NO_LIGHT };
+                        tri_shading.push(TriShading { n, material: m.materials[i], sign, light: l });
                     }
                 }
             }
@@ -111,7 +163,7 @@ impl World {
         if !(scale.is_finite() && scale > 0.0) {
             scale = 1.0;
         }
-        World { bvh, tris, tri_shading, spheres, quads, planes, scale }
+        World { bvh, tris, tri_shading, spheres, quads, planes, emitters, scale }
     }
 
     /// A ray origin moved off the surface at `p` (normal `ng`) to the side `dir` leaves to.
@@ -138,20 +190,20 @@ impl World {
             let ns = (s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v).normalize_or_zero();
             let ns = if ns == Vec3::ZERO { ng } else if ns.dot(ng) < 0.0 { -ns } else { ns };
             let p = v[0] * w + v[1] * h.u + v[2] * h.v;
-            hit = Some(Hit { t: h.t, p, ng, ns, material: s.material });
+            hit = Some(Hit { t: h.t, p, ng, ns, material: s.material, light: s.light });
         }
         for s in &self.spheres {
             if let Some(t) = intersect_sphere(s.center, s.radius, origin, dir, t_min, best_t) {
                 best_t = t;
                 let p = origin + dir * t;
                 let n = ((p - s.center) / s.radius).normalize() * s.sign;
-                hit = Some(Hit { t, p, ng: n, ns: n, material: s.material });
+                hit = Some(Hit { t, p, ng: n, ns: n, material: s.material, light: s.light });
             }
         }
         for q in &self.quads {
             if let Some((t, p)) = intersect_quad(q, origin, dir, t_min, best_t) {
                 best_t = t;
-                hit = Some(Hit { t, p, ng: q.normal, ns: q.normal, material: q.material });
+                hit = Some(Hit { t, p, ng: q.normal, ns: q.normal, material: q.material, light: q.light });
             }
         }
         for pl in &self.planes {
@@ -161,7 +213,7 @@ impl World {
                 if t > t_min && t < best_t {
                     best_t = t;
                     let p = origin + dir * t;
-                    hit = Some(Hit { t, p, ng: pl.normal, ns: pl.normal, material: pl.material });
+                    hit = Some(Hit { t, p, ng: pl.normal, ns: pl.normal, material: pl.material, light: NO_LIGHT });
                 }
             }
         }
@@ -190,6 +242,169 @@ impl World {
             }
         }
         self.bvh.occluded(&Ray { origin, dir }, t_min, t_max)
+    }
+}
+
+/// An area light: a surface whose material emits radiance `emission` (W/(m²·sr)) from its
+/// front face (the side of the geometric normal after `flip`).
+#[derive(Debug, Clone)]
+pub struct Emitter {
+    pub shape: EmitterShape,
+    /// L_e, W/(m²·sr) (meshes: per triangle, in the shape).
+    pub emission: Vec3,
+}
+
+#[derive(Debug, Clone)]
+pub enum EmitterShape {
+    /// `sign` +1: emits outwards; −1 (flipped): emits into the sphere.
+    Sphere { center: Vec3, radius: f32, sign: f32 },
+    /// `normal` is the unit front normal, `area` |edge1 × edge2|.
+    Quad { corner: Vec3, edge1: Vec3, edge2: Vec3, normal: Vec3, area: f32 },
+    /// The emissive triangles of one mesh, chosen by area: `cdf[i]` = (area of 0..=i)/`area`.
+    Mesh { tris: Vec<[Vec3; 3]>, emission: Vec<Vec3>, cdf: Vec<f32>, area: f32, sign: f32 },
+}
+
+/// A point chosen on an area light for a shading point x.
+#[derive(Debug, Clone, Copy)]
+pub struct EmitterSample {
+    /// The point on the light.
+    pub p: Vec3,
+    /// Unit direction from x to `p`.
+    pub wi: Vec3,
+    /// |p − x|.
+    pub dist: f32,
+    /// Density of `wi` per steradian (1/sr) as seen from x.
+    pub pdf: f32,
+    /// Radiance leaving `p` towards x, W/(m²·sr) (0 is never returned: back faces give None).
+    pub le: Vec3,
+}
+
+/// Area density 1/A at p with front normal n, turned into a solid-angle density seen from x:
+/// p_ω = p_A · d²/cos θ_light. None when p faces away from x (one-sided emission).
+fn area_to_solid_angle(x: Vec3, p: Vec3, n: Vec3, inv_area: f32) -> Option<(Vec3, f32, f32)> {
+    let d = p - x;
+    let dist2 = d.length_squared();
+    let dist = dist2.sqrt();
+    if !(dist > 0.0) {
+        return None;
+    }
+    let wi = d / dist;
+    let cos_l = -wi.dot(n);
+    if !(cos_l > 0.0) {
+        return None;
+    }
+    let pdf = inv_area * dist2 / cos_l;
+    (pdf.is_finite() && pdf > 0.0).then_some((wi, dist, pdf))
+}
+
+impl Emitter {
+    /// Total emitted flux Φ = π·L_e·A (one-sided Lambertian emitter), W per channel.
+    pub fn power(&self) -> Vec3 {
+        let pi = std::f32::consts::PI;
+        match &self.shape {
+            EmitterShape::Sphere { radius, .. } => self.emission * pi * 4.0 * pi * radius * radius,
+            EmitterShape::Quad { area, .. } => self.emission * pi * *area,
+            EmitterShape::Mesh { tris, emission, .. } => {
+                tris.iter().zip(emission).map(|(v, e)| *e * pi * 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length()).sum()
+            }
+        }
+    }
+
+    /// A point on the light for shading point x, from u ∈ [0, 1)²: spheres seen from outside
+    /// by the solid angle of their visible cap (uniform in the cone), from inside by area;
+    /// quads and triangles by area. None where the point chosen faces away from x.
+    pub fn sample(&self, x: Vec3, u: Vec2) -> Option<EmitterSample> {
+        match &self.shape {
+            EmitterShape::Sphere { center, radius, sign } => {
+                let (c, r) = (*center, *radius);
+                let to_c = c - x;
+                let d2 = to_c.length_squared();
+                if d2 > r * r {
+                    if *sign < 0.0 {
+                        return None; // the visible cap shows its back faces
+                    }
+                    let d = d2.sqrt();
+                    let axis = to_c / d;
+                    let sin2_max = (r * r / d2).min(1.0);
+                    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+                    // Uniform in the cone: cos α uniform in [cos θ_max, 1]; 1 − cos α formed
+                    // directly so that tiny cones keep precision.
+                    let one_minus_cos_max = sin2_max / (1.0 + cos_max);
+                    let one_minus_cos = u.x * one_minus_cos_max;
+                    let cos_a = 1.0 - one_minus_cos;
+                    let sin_a = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0).sqrt();
+                    let phi = 2.0 * std::f32::consts::PI * u.y;
+                    let (t, b) = illum_core::shading::basis(axis);
+                    let wi = (t * (sin_a * phi.cos()) + b * (sin_a * phi.sin()) + axis * cos_a).normalize();
+                    // Distance to the near intersection along wi (clamped at the tangent).
+                    let dc = d * cos_a;
+                    let disc = (r * r - d2 * sin_a * sin_a).max(0.0);
+                    let dist = dc - disc.sqrt();
+                    let pdf = 1.0 / (2.0 * std::f32::consts::PI * one_minus_cos_max);
+                    if !(dist > 0.0 && pdf.is_finite()) {
+                        return None;
+                    }
+                    Some(EmitterSample { p: x + wi * dist, wi, dist, pdf, le: self.emission })
+                } else {
+                    if *sign > 0.0 {
+                        return None; // from inside only the back faces are seen
+                    }
+                    let z = 1.0 - 2.0 * u.x;
+                    let s = (1.0 - z * z).max(0.0).sqrt();
+                    let phi = 2.0 * std::f32::consts::PI * u.y;
+                    let outward = Vec3::new(s * phi.cos(), s * phi.sin(), z);
+                    let p = c + outward * r;
+                    let inv_area = 1.0 / (4.0 * std::f32::consts::PI * r * r);
+                    let (wi, dist, pdf) = area_to_solid_angle(x, p, -outward, inv_area)?;
+                    Some(EmitterSample { p, wi, dist, pdf, le: self.emission })
+                }
+            }
+            EmitterShape::Quad { corner, edge1, edge2, normal, area } => {
+                let p = *corner + *edge1 * u.x + *edge2 * u.y;
+                let (wi, dist, pdf) = area_to_solid_angle(x, p, *normal, 1.0 / area)?;
+                Some(EmitterSample { p, wi, dist, pdf, le: self.emission })
+            }
+            EmitterShape::Mesh { tris, emission, cdf, area, sign } => {
+                // Pick a triangle by area with u.x, then reuse the rest of u.x inside it, so
+                // that stratification carries over.
+                let i = cdf.partition_point(|&c| c <= u.x).min(tris.len() - 1);
+                let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
+                let ux = ((u.x - lo) / (cdf[i] - lo).max(1e-30)).clamp(0.0, 1.0 - f32::EPSILON);
+                let v = tris[i];
+                let su = ux.sqrt();
+                let (b1, b2) = (1.0 - su, u.y * su);
+                let p = v[0] * (1.0 - b1 - b2) + v[1] * b1 + v[2] * b2;
+                let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * *sign;
+                let (wi, dist, pdf) = area_to_solid_angle(x, p, n, 1.0 / area)?;
+                Some(EmitterSample { p, wi, dist, pdf, le: emission[i] })
+            }
+        }
+    }
+
+    /// The solid-angle density (1/sr) with which [`Emitter::sample`] from x picks the point p
+    /// of this light whose front normal is `n` (for multiple importance sampling).
+    pub fn pdf(&self, x: Vec3, p: Vec3, n: Vec3) -> f32 {
+        match &self.shape {
+            EmitterShape::Sphere { center, radius, sign } => {
+                let d2 = (*center - x).length_squared();
+                let r2 = radius * radius;
+                if d2 > r2 {
+                    if *sign < 0.0 {
+                        return 0.0;
+                    }
+                    let sin2_max = (r2 / d2).min(1.0);
+                    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+                    1.0 / (2.0 * std::f32::consts::PI * (sin2_max / (1.0 + cos_max)))
+                } else {
+                    if *sign > 0.0 {
+                        return 0.0;
+                    }
+                    area_to_solid_angle(x, p, n, 1.0 / (4.0 * std::f32::consts::PI * r2)).map_or(0.0, |s| s.2)
+                }
+            }
+            EmitterShape::Quad { area, .. } => area_to_solid_angle(x, p, n, 1.0 / area).map_or(0.0, |s| s.2),
+            EmitterShape::Mesh { area, .. } => area_to_solid_angle(x, p, n, 1.0 / area).map_or(0.0, |s| s.2),
+        }
     }
 }
 

@@ -4,8 +4,15 @@
 //! The factor (n+2)(n+4)/(8π(2^(−n/2) + n)) is the exact normalisation of ∫ (N·H)^n (N·L) dω_L
 //! at normal incidence (V = N): the directional albedo there is exactly ρs. The common
 //! approximation (n+8)/(8π) overshoots by up to 7 %, so it is not used.
+//!
+//! Importance sampling: the half vector H from the cos^n lobe around N,
+//! p_H(H) = (n+1)/(2π)·(N·H)^n, then L = 2(V·H)H − V; the change of variables from H to L
+//! has Jacobian dω_H/dω_L = 1/(4 V·H), so pdf(L) = (n+1)/(2π)·(N·H)^n/(4 V·H) (1/sr).
+//! Samples with V·H ≤ 0 or under the surface are rejected (None).
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
+
+use super::{pdf_cos_power, sample_cos_power};
 
 /// max(N·H, 0)^n, the lecture's half-vector lobe. Zero when V + L = 0 (H undefined).
 pub fn blinn_phong_lobe(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
@@ -29,10 +36,63 @@ pub fn blinn_phong_f(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
     blinn_phong_norm(shininess) * blinn_phong_lobe(n, l, v, shininess)
 }
 
+/// L through a half vector H drawn from the cos^n lobe around N, from u ∈ [0, 1)²; None when
+/// V·H ≤ 0 or L falls under the surface. Its pdf is [`pdf_blinn_phong`].
+pub fn sample_blinn_phong(n: Vec3, v: Vec3, shininess: f32, u: Vec2) -> Option<Vec3> {
+    let h = sample_cos_power(n, shininess, u);
+    let v_dot_h = v.dot(h);
+    if v_dot_h <= 0.0 {
+        return None;
+    }
+    let l = (2.0 * v_dot_h * h - v).normalize();
+    (n.dot(l) > 0.0).then_some(l)
+}
+
+/// pdf of [`sample_blinn_phong`]: (n+1)/(2π)·(N·H)^n/(4 V·H) where N·L > 0, else 0; 1/sr.
+pub fn pdf_blinn_phong(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
+    if n.dot(l) <= 0.0 {
+        return 0.0;
+    }
+    let h = v + l;
+    let len = h.length();
+    if !(len > 1e-12) {
+        return 0.0;
+    }
+    let h = h / len;
+    let v_dot_h = v.dot(h);
+    if v_dot_h <= 0.0 {
+        return 0.0;
+    }
+    pdf_cos_power(n.dot(h), shininess) / (4.0 * v_dot_h)
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::albedo::{alpha_max, integrate_around};
+    use super::super::chi2::{chi2_lobe_test, lobe_radius, Window, INCIDENCE_DEG, LOBE_EXPONENTS};
     use super::*;
+
+    #[test]
+    fn blinn_phong_sampling_matches_its_pdf_chi_squared() {
+        // Histogram over a window around R_v (the L-lobe is about twice as wide as the
+        // H-lobe); threshold and Šidák correction: see chi2.rs.
+        let n = Vec3::Z;
+        for (i, &e) in LOBE_EXPONENTS.iter().enumerate() {
+            for (k, deg) in INCIDENCE_DEG.iter().enumerate() {
+                let t = deg.to_radians();
+                let v = Vec3::new(t.sin(), 0.0, t.cos());
+                let seed = 300 + (i * 10 + k) as u64;
+                chi2_lobe_test(
+                    &format!("blinn-phong n = {e}, θ_v = {deg}°"),
+                    seed,
+                    n,
+                    Window::around(t as f64, lobe_radius(e, 2.5)),
+                    |u| sample_blinn_phong(n, v, e, u),
+                    |l| pdf_blinn_phong(n, l, v, e) as f64,
+                );
+            }
+        }
+    }
 
     const EXPONENTS: [f32; 7] = [1.0, 4.0, 16.0, 64.0, 256.0, 1024.0, 10000.0];
 

@@ -28,10 +28,12 @@
 //! ρa·C_amb (`ambient`), as RGB triples. A(x) is the ambient-occlusion factor (1 without AO).
 
 pub mod blinn_phong;
+#[cfg(test)]
+pub(crate) mod chi2;
 pub mod lambert;
 pub mod phong;
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 /// Which of the two sets of equations above is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -204,6 +206,36 @@ pub fn ambient_term(m: &Material, conv: Convention, e_a: Vec3, c_a: Vec3, a: f32
 /// R = 2(N·L)N − L, the mirror direction of L about N.
 pub fn reflect(l: Vec3, n: Vec3) -> Vec3 {
     2.0 * n.dot(l) * n - l
+}
+
+/// An orthonormal basis (t, b) with t × b = n, for unit n (Duff et al. 2017, "Building an
+/// Orthonormal Basis, Revisited": branchless and exact).
+pub fn basis(n: Vec3) -> (Vec3, Vec3) {
+    let sign = 1f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x), Vec3::new(b, sign + n.y * n.y * a, -n.y))
+}
+
+/// A direction of the cos^n lobe around unit `axis`, pdf (n+1)/(2π)·cos^n α per steradian
+/// (α the angle to the axis), from u ∈ [0, 1)²: cos α = (1 − u.x)^(1/(n+1)), φ = 2π·u.y.
+/// n = 1 is the cosine-weighted hemisphere. 1 − cos α is formed with `exp_m1` so that narrow
+/// lobes (n = 10⁴) keep their shape in f32.
+pub fn sample_cos_power(axis: Vec3, exponent: f32, u: Vec2) -> Vec3 {
+    let one_minus_cos = -((1.0 - u.x).ln() / (exponent + 1.0)).exp_m1();
+    let cos_a = 1.0 - one_minus_cos;
+    let sin_a = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0).sqrt();
+    let phi = 2.0 * std::f32::consts::PI * u.y;
+    let (t, b) = basis(axis);
+    (t * (sin_a * phi.cos()) + b * (sin_a * phi.sin()) + axis * cos_a).normalize()
+}
+
+/// The pdf of [`sample_cos_power`]: (n+1)/(2π)·max(cos α, 0)^n, 1/sr.
+pub fn pdf_cos_power(cos_a: f32, exponent: f32) -> f32 {
+    if cos_a <= 0.0 {
+        return 0.0;
+    }
+    (exponent + 1.0) / (2.0 * std::f32::consts::PI) * cos_a.min(1.0).powf(exponent)
 }
 
 #[cfg(test)]

@@ -4,10 +4,14 @@
 //! (n+2)/(2π) makes the directional albedo ∫ f_s cosθ_L dω exactly ρs when V = N (then
 //! V·R = cosθ_L and ∫ cos^(n+1) θ dω = 2π/(n+2)); at other incidences part of the lobe falls
 //! below the horizon and the albedo is less than ρs.
+//!
+//! Importance sampling: L from the cos^n lobe around R_v = 2(N·V)N − V (V·R_L = L·R_v, so
+//! this is the lobe of f_s itself): pdf(L) = (n+1)/(2π)·max(L·R_v, 0)^n (1/sr) where N·L > 0;
+//! samples under the surface are rejected (None), so the pdf integrates to ≤ 1.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
-use super::reflect;
+use super::{pdf_cos_power, reflect, sample_cos_power};
 
 /// max(V·R, 0)^n, the lecture's cosine lobe.
 pub fn phong_lobe(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
@@ -21,10 +25,43 @@ pub fn phong_f(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
     (shininess + 2.0) / (2.0 * std::f32::consts::PI) * phong_lobe(n, l, v, shininess)
 }
 
+/// L from the cos^n lobe around R_v, from u ∈ [0, 1)²; None when L falls under the surface.
+/// Its pdf is [`pdf_phong`].
+pub fn sample_phong(n: Vec3, v: Vec3, shininess: f32, u: Vec2) -> Option<Vec3> {
+    let r_v = reflect(v, n);
+    let l = sample_cos_power(r_v, shininess, u);
+    (n.dot(l) > 0.0).then_some(l)
+}
+
+/// pdf of [`sample_phong`]: (n+1)/(2π)·max(L·R_v, 0)^n where N·L > 0, else 0; 1/sr.
+pub fn pdf_phong(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
+    if n.dot(l) <= 0.0 {
+        return 0.0;
+    }
+    pdf_cos_power(l.dot(reflect(v, n)), shininess)
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::albedo::{alpha_max, integrate_around};
+    use super::super::chi2::{chi2_lobe_test, lobe_radius, Window, INCIDENCE_DEG, LOBE_EXPONENTS};
     use super::*;
+
+    #[test]
+    fn phong_sampling_matches_its_pdf_chi_squared() {
+        // Histogram around R_v; threshold and Šidák correction: see chi2.rs.
+        let n = Vec3::Z;
+        for (i, &e) in LOBE_EXPONENTS.iter().enumerate() {
+            for (k, deg) in INCIDENCE_DEG.iter().enumerate() {
+                let t = deg.to_radians();
+                let v = Vec3::new(t.sin(), 0.0, t.cos());
+                                let seed = 200 + (i * 10 + k) as u64;
+                chi2_lobe_test(&format!("phong n = {e}, θ_v = {deg}°"), seed, n, Window::around(t as f64, lobe_radius(e, 1.2)), |u| sample_phong(n, v, e, u), |l| {
+                    pdf_phong(n, l, v, e) as f64
+                });
+            }
+        }
+    }
 
     const EXPONENTS: [f32; 7] = [1.0, 4.0, 16.0, 64.0, 256.0, 1024.0, 10000.0];
 
