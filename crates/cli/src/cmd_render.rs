@@ -28,7 +28,7 @@ pub struct Args {
     /// Samples per pixel: 1 = one ray through each pixel centre, >1 = stratified jitter
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1048576))]
     samples: Option<u32>,
-    /// Engine: trace (CPU ray tracer)
+    /// Engine: trace (CPU ray tracer) or path (CPU path tracer, physical convention only)
     #[arg(long)]
     engine: Option<String>,
     /// Convention: physical (energy-normalised) or lecture (the slides' equations)
@@ -62,12 +62,16 @@ fn apply_overrides(s: &mut Scene, a: &Args) -> anyhow::Result<()> {
     if let Some(e) = &a.engine {
         r.engine = match Engine::parse(e) {
             Some(Engine::Trace) => Engine::Trace,
-            Some(other) => bail!("--engine {}: not available in this version of illum (available: trace)", other.name()),
-            None => bail!("--engine {e}: unknown engine (available: trace)"),
+            Some(Engine::Path) => Engine::Path,
+            Some(other) => bail!("--engine {}: not available in this version of illum (available: trace, path)", other.name()),
+            None => bail!("--engine {e}: unknown engine (available: trace, path)"),
         };
     }
     if let Some(c) = &a.convention {
         r.convention = Convention::parse(c).with_context(|| format!("--convention {c}: must be physical or lecture"))?;
+    }
+    if r.engine == Engine::Path && r.convention == Convention::Lecture {
+        bail!("--engine/--convention: {}", illum_core::scene::PATH_NEEDS_PHYSICAL);
     }
     if let Some(x) = a.exposure {
         if !x.is_finite() || x.abs() > 64.0 {

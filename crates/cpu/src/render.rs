@@ -10,6 +10,7 @@ use illum_core::image::Image;
 use illum_core::scene::{Engine, Scene};
 use rayon::prelude::*;
 
+use crate::path::PathTracer;
 use crate::sampling::{stratified_2d, Rng};
 use crate::trace::Tracer;
 use crate::world::World;
@@ -64,6 +65,10 @@ pub fn render(scene: &Scene, world: &World, opts: &RenderOptions) -> Result<Rend
     match scene.render.engine {
         Engine::Trace => {
             let tracer = Tracer::new(scene, world);
+            render_with(scene, &tracer, opts)
+        }
+        Engine::Path => {
+            let tracer = PathTracer::new(scene, world);
             render_with(scene, &tracer, opts)
         }
         e => Err(RenderError::Unsupported(format!("engine \"{}\" is not available on the CPU in this version", e.name()))),

@@ -1,7 +1,27 @@
 //! The `trace` engine: Whitted-style ray tracing of the lecture's local illumination models.
-//! Primary rays, one shadow ray per light (S_i), mirror recursion to `max_depth`, and
-//! ray-traced ambient occlusion A(x) on the global ambient term. The equations are those of
-//! `illum_core::shading` (physical and lecture conventions).
+//! Primary rays, one shadow ray per point, spot or directional light (S_i), `light_samples`
+//! stratified shadow rays per area light (soft shadows), mirror recursion to `max_depth`,
+//! and ray-traced ambient occlusion A(x) on the global ambient term. The equations are those
+//! of `illum_core::shading` (physical and lecture conventions).
+//!
+//! # Area lights in both conventions
+//! An area light of radiance L_e is sampled at k = `light_samples` stratified points y_j
+//! with solid-angle density p(ω_j) (see [`crate::world::Emitter::sample`]). Each sample acts
+//! as a point light in direction L_j = ω_j with irradiance (on a surface facing it)
+//!
+//! ```text
+//! E_j = L_e / (k · p(ω_j))        [W/m²; L_e·dω is the irradiance of a patch of solid angle dω]
+//! ```
+//!
+//! and visibility S_j from its own shadow ray. With these, the per-light equations of
+//! `illum_core::shading` apply unchanged:
+//! - physical: Σ_j S_j·E_j·max(N·L_j, 0)·f = (1/k)·Σ_j L_e·f·cos θ_j·S_j / p(ω_j), the
+//!   Monte Carlo estimate of ∫ L_e·f·cos θ dω over the light: exact in expectation, the
+//!   penumbra is the partial visibility of the light;
+//! - lecture: the light is "E from the sampled estimate": the slide's terms with
+//!   E_i = Σ_j E_j, L_i = L_j and S_i = S_j, summed over the samples. L_e's colour enters as
+//!   C_light (E_j is its largest channel), so as for any coloured light the lecture's diffuse
+//!   term is not tinted by it, its specular term is.
 
 use glam::Vec3;
 use illum_core::light::Light;
@@ -10,7 +30,7 @@ use illum_core::shading::{ambient_term, light_terms, Convention, Material, Terms
 
 use crate::render::Integrator;
 use crate::sampling::{cosine_hemisphere, stratified_2d, Rng};
-use crate::world::{Hit, World};
+use crate::world::{EmitterShape, Hit, World};
 
 pub struct Tracer<'a> {
     pub scene: &'a Scene,
@@ -49,6 +69,43 @@ impl<'a> Tracer<'a> {
         // Stop just short of a light at finite distance: nothing lies beyond it that matters.
         let t_max = if dist.is_finite() { (o - (hit.p + l * dist)).length() * (1.0 - 1e-6) } else { f32::INFINITY };
         !self.world.occluded(o, l, 0.0, t_max)
+    }
+
+    /// Whether the segment from the hit to the point at `dist` along unit `l` is clear.
+    fn segment_clear(&self, hit: &Hit, ng: Vec3, l: Vec3, dist: f32, rays: &mut u64) -> bool {
+        *rays += 1;
+        let o = self.world.offset(hit.p, ng, l);
+        // Stop short of the light's own surface by a relative 1e-4: the sampled point lies on
+        // it, and f32 intersection of the same surface can land on either side.
+        let t_max = (o - (hit.p + l * dist)).length() * (1.0 - 1e-4);
+        !self.world.occluded(o, l, 0.0, t_max)
+    }
+
+    /// Direct light from every area light: `light_samples` stratified samples each, terms as
+    /// in the module documentation.
+    #[allow(clippy::too_many_arguments)]
+    fn area_lights(&self, m: &Material, hit: &Hit, ng: Vec3, n: Vec3, v: Vec3, rng: &mut Rng, rays: &mut u64) -> Terms {
+        let mut terms = Terms::default();
+        let k = self.scene.render.light_samples.max(1);
+        for (li, em) in self.world.emitters.iter().enumerate() {
+            if li as u32 == hit.light && matches!(em.shape, EmitterShape::Quad { .. }) {
+                continue; // a flat emitter never lights itself (a flipped sphere does)
+            }
+            let key = rng.next_u32();
+            for s in 0..k {
+                let u = stratified_2d(s, k, key, rng);
+                let Some(es) = em.sample(hit.p, u) else { continue };
+                let e_rgb = es.le / (es.pdf * k as f32);
+                let e = e_rgb.max_element();
+                if !(e > 0.0 && e.is_finite()) {
+                    continue;
+                }
+                let lit = n.dot(es.wi) > 0.0 && ng.dot(es.wi) > 0.0;
+                let vis = if lit && self.segment_clear(hit, ng, es.wi, es.dist, rays) { 1.0 } else { 0.0 };
+                terms += light_terms(m, self.convention, n, v, es.wi, e, e_rgb / e, vis);
+            }
+        }
+        terms
     }
 
     /// A(x): the unoccluded fraction of the cosine-weighted hemisphere around `n`, with
@@ -97,6 +154,9 @@ impl<'a> Tracer<'a> {
             let lit = n.dot(ls.l) > 0.0 && ls.e > 0.0;
             let s = if lit && self.visible(light, hit, ng, ls.l, ls.distance, rays) { 1.0 } else { 0.0 };
             out.terms += light_terms(m, self.convention, n, v, ls.l, ls.e, light.color, s);
+        }
+        if !self.world.emitters.is_empty() {
+            out.terms += self.area_lights(m, hit, ng, n, v, rng, rays);
         }
         if m.mirror != Vec3::ZERO && depth < self.scene.render.max_depth {
             let r = illum_core::shading::reflect(v, n);

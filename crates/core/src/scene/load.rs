@@ -14,7 +14,10 @@ use crate::shading::{Convention, Material, Model};
 use crate::tonemap::Tonemap;
 
 /// Engines this build can run; the others are refused at load time with a clear message.
-pub const IMPLEMENTED_ENGINES: [&str; 1] = ["trace"];
+pub const IMPLEMENTED_ENGINES: [&str; 2] = ["trace", "path"];
+
+/// Why `engine = "path"` refuses `convention = "lecture"` (also used by the CLI).
+pub const PATH_NEEDS_PHYSICAL: &str = "the \"path\" engine needs convention = \"physical\": a path tracer solves the rendering equation, which needs energy-conserving BRDFs, and the lecture's terms are not one (ρd·(N·L) without 1/π reflects π times the light it receives, and the ambient term is added per light), so every bounce would add energy and the image would not converge";
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
@@ -105,7 +108,8 @@ fn read_render(t: &Table) -> Result<RenderSettings, SceneError> {
     let d = RenderSettings::default();
     let engine_name = t.choice("engine", "trace", &Engine::NAMES)?;
     if !IMPLEMENTED_ENGINES.contains(&engine_name.as_str()) {
-        return Err(t.err("engine", format!("engine \"{engine_name}\" is not available in this version of illum (available: \"trace\")")));
+        let list: Vec<String> = IMPLEMENTED_ENGINES.iter().map(|e| format!("\"{e}\"")).collect();
+        return Err(t.err("engine", format!("engine \"{engine_name}\" is not available in this version of illum (available: {})", list.join(", "))));
     }
     let r = RenderSettings {
         width: t.int_in("width", d.width as i64, 1, 16384)? as u32,
@@ -121,6 +125,9 @@ fn read_render(t: &Table) -> Result<RenderSettings, SceneError> {
         light_samples: t.int_in("light_samples", d.light_samples as i64, 1, 1 << 16)? as u32,
     };
     t.finish()?;
+    if r.engine == Engine::Path && r.convention == Convention::Lecture {
+        return Err(t.err("convention", PATH_NEEDS_PHYSICAL));
+    }
     Ok(r)
 }
 

@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use glam::{Mat4, Vec3};
 
-pub use load::{load_file, load_str, Format};
+pub use load::{load_file, load_str, Format, IMPLEMENTED_ENGINES, PATH_NEEDS_PHYSICAL};
 pub use tree::SceneError;
 
 use crate::camera::Camera;
