@@ -152,3 +152,20 @@ fn unavailable_engine_is_refused_clearly() {
     assert_eq!(out.status.code(), Some(1));
     assert!(err.contains("s.toml:4: render.engine:"), "{err}");
 }
+
+#[test]
+fn path_engine_renders_and_refuses_the_lecture_convention() {
+    let dir = tmpdir("path");
+    std::fs::write(dir.join("s.toml"), BASE).unwrap();
+    let out = illum(&["render", "s.toml", "--engine", "path", "--samples", "2", "-o", "p.png"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(dir.join("p.png").exists());
+    let out = illum(&["render", "s.toml", "--engine", "path", "--convention", "lecture"], &dir);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("physical"));
+    std::fs::write(dir.join("l.toml"), BASE.replace("height = 24", "height = 24\nengine = \"path\"\nconvention = \"lecture\"")).unwrap();
+    let out = illum(&["render", "l.toml"], &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(err.contains("l.toml:5: render.convention:") && err.contains("energy"), "{err}");
+}

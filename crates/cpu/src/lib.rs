@@ -2,6 +2,10 @@
 //! (`trace`: direct light + shadows + mirror recursion + AO; `path`: unidirectional path
 //! tracing, the global-illumination reference).
 
+// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN, so a
+// NaN input takes the rejecting branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod accel;
 pub mod path;
 pub mod render;

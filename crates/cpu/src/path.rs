@@ -113,7 +113,18 @@ impl<'a> PathTracer<'a> {
     /// Next-event estimation at a vertex: β-free radiance reflected towards V from every
     /// light (delta lights exactly, area lights by one MIS-weighted sample each).
     #[allow(clippy::too_many_arguments)]
-    fn direct(&self, m: &Material, lobes: &Lobes, p: Vec3, own_light: u32, ng: Vec3, n: Vec3, v: Vec3, rng: &mut Rng, rays: &mut u64) -> Vec3 {
+    fn direct(
+        &self,
+        m: &Material,
+        lobes: &Lobes,
+        p: Vec3,
+        own_light: u32,
+        ng: Vec3,
+        n: Vec3,
+        v: Vec3,
+        rng: &mut Rng,
+        rays: &mut u64,
+    ) -> Vec3 {
         let mut sum = Vec3::ZERO;
         for light in &self.scene.lights {
             let Some(ls) = light.sample(p) else { continue };

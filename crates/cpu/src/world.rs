@@ -111,15 +111,31 @@ impl World {
                     let n = edge1.cross(*edge2);
                     let normal = n.normalize() * sign;
                     let light = if emits(o.material) {
-                        let shape = EmitterShape::Quad { corner: *corner, edge1: *edge1, edge2: *edge2, normal, area: n.length() };
+                        let shape = EmitterShape::Quad {
+                            corner: *corner,
+                            edge1: *edge1,
+                            edge2: *edge2,
+                            normal,
+                            area: n.length(),
+                        };
                         emitters.push(Emitter { shape, emission: emission(o.material) });
                         next_light
                     } else {
                         NO_LIGHT
                     };
-                    quads.push(Quad { corner: *corner, edge1: *edge1, edge2: *edge2, n_scaled: n / n.length_squared(), normal, material: o.material, light })
+                    quads.push(Quad {
+                        corner: *corner,
+                        edge1: *edge1,
+                        edge2: *edge2,
+                        n_scaled: n / n.length_squared(),
+                        normal,
+                        material: o.material,
+                        light,
+                    })
                 }
-                Shape::Plane { point, normal } => planes.push(Plane { point: *point, normal: *normal * sign, material: o.material }),
+                Shape::Plane { point, normal } => {
+                    planes.push(Plane { point: *point, normal: *normal * sign, material: o.material })
+                }
                 Shape::Mesh(m) => {
                     let (mut etris, mut elist, mut cdf) = (Vec::new(), Vec::new(), Vec::new());
                     let mut area = 0.0f64;
@@ -188,7 +204,13 @@ impl World {
             let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * s.sign;
             let w = 1.0 - h.u - h.v;
             let ns = (s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v).normalize_or_zero();
-            let ns = if ns == Vec3::ZERO { ng } else if ns.dot(ng) < 0.0 { -ns } else { ns };
+            let ns = if ns == Vec3::ZERO {
+                ng
+            } else if ns.dot(ng) < 0.0 {
+                -ns
+            } else {
+                ns
+            };
             let p = v[0] * w + v[1] * h.u + v[2] * h.v;
             hit = Some(Hit { t: h.t, p, ng, ns, material: s.material, light: s.light });
         }

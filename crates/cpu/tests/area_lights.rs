@@ -80,7 +80,10 @@ fn rectangle_light_irradiance_matches_form_factor() {
         let expect = PI * LE * f;
         let e = irradiance_at(a, b, h, "", Vec3::ZERO, 4096);
         // 1 % (the issue's); 4096 stratified samples of a smooth integrand give ~1e-4.
-        eprintln!("{a}×{b} at h = {h}: E = {e:.6}, closed form {expect:.6}, relative error {:.2e}", (e - expect) / expect);
+        eprintln!(
+            "{a}×{b} at h = {h}: E = {e:.6}, closed form {expect:.6}, relative error {:.2e}",
+            (e - expect) / expect
+        );
         assert!((e - expect).abs() / expect < 0.01, "{a}×{b} at h = {h}: E = {e}, closed form {expect}");
     }
 }

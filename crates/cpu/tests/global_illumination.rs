@@ -228,7 +228,14 @@ fn path_direct_only_equals_trace_z_test() {
                 lit += 1;
             }
             worst = worst.max(z.abs());
-            assert!(z.abs() < zc, "pixel {k} channel {c}: path {} ± {} vs trace {} ± {}: z = {z:.2} beyond {zc:.2}", mp[c], vp[c].sqrt(), mt[c], vt[c].sqrt());
+            assert!(
+                z.abs() < zc,
+                "pixel {k} channel {c}: path {} ± {} vs trace {} ± {}: z = {z:.2} beyond {zc:.2}",
+                mp[c],
+                vp[c].sqrt(),
+                mt[c],
+                vt[c].sqrt()
+            );
         }
     }
     eprintln!("path (max_depth 1) vs trace: {lit} noisy pixel channels, worst |z| {worst:.2} (critical {zc:.2})");

@@ -4,10 +4,11 @@
 use crate::scene::{load_str, Format, Scene, SceneError};
 
 /// (name, description, TOML source).
-pub const DEMOS: [(&str, &str, &str); 3] = [
+pub const DEMOS: [(&str, &str, &str); 4] = [
     ("spheres", "Lambert, Phong and Blinn-Phong side by side (n and 4n), a mirror; point, spot and directional light", include_str!("spheres.toml")),
     ("lecture", "the first slide's figure: one Lambertian sphere on a plane, one point light", include_str!("lecture.toml")),
     ("cornell", "a closed Cornell box of quads with a point light under the ceiling", include_str!("cornell.toml")),
+    ("global", "the Cornell box under an area light: local, ambient, auto ambient + AO, or path traced", include_str!("global.toml")),
 ];
 
 /// The TOML source of a built-in scene.
@@ -34,7 +35,8 @@ mod tests {
     fn every_demo_loads() {
         for name in super::names() {
             let s = super::load(name).unwrap_or_else(|e| panic!("{e}"));
-            assert!(!s.objects.is_empty() && !s.lights.is_empty(), "{name}");
+            let emits = s.materials.iter().any(|m| m.emission.max_element() > 0.0);
+            assert!(!s.objects.is_empty() && (!s.lights.is_empty() || emits), "{name}");
         }
     }
 }

@@ -142,7 +142,8 @@ pub struct Window {
 }
 
 impl Window {
-    pub const HEMISPHERE: Window = Window { theta: (0.0, std::f64::consts::FRAC_PI_2), phi: (0.0, 2.0 * std::f64::consts::PI) };
+    pub const HEMISPHERE: Window =
+        Window { theta: (0.0, std::f64::consts::FRAC_PI_2), phi: (0.0, 2.0 * std::f64::consts::PI) };
 
     /// The window around a lobe centred at polar angle `theta_c`, azimuth π (where R_v lies
     /// for V at azimuth 0), of angular radius `w`: the θ range is clipped to the hemisphere,

@@ -34,9 +34,14 @@ mod tests {
         for (k, deg) in INCIDENCE_DEG.iter().enumerate() {
             let t = deg.to_radians();
             let n = Vec3::new(t.sin(), 0.0, t.cos());
-            chi2_lobe_test(&format!("lambert, N at {deg}°"), 100 + k as u64, n, Window::HEMISPHERE, |u| Some(sample_lambert(n, u)), |l| {
-                pdf_lambert(n, l) as f64
-            });
+            chi2_lobe_test(
+                &format!("lambert, N at {deg}°"),
+                100 + k as u64,
+                n,
+                Window::HEMISPHERE,
+                |u| Some(sample_lambert(n, u)),
+                |l| pdf_lambert(n, l) as f64,
+            );
         }
     }
 }

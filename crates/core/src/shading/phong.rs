@@ -55,10 +55,15 @@ mod tests {
             for (k, deg) in INCIDENCE_DEG.iter().enumerate() {
                 let t = deg.to_radians();
                 let v = Vec3::new(t.sin(), 0.0, t.cos());
-                                let seed = 200 + (i * 10 + k) as u64;
-                chi2_lobe_test(&format!("phong n = {e}, θ_v = {deg}°"), seed, n, Window::around(t as f64, lobe_radius(e, 1.2)), |u| sample_phong(n, v, e, u), |l| {
-                    pdf_phong(n, l, v, e) as f64
-                });
+                let seed = 200 + (i * 10 + k) as u64;
+                chi2_lobe_test(
+                    &format!("phong n = {e}, θ_v = {deg}°"),
+                    seed,
+                    n,
+                    Window::around(t as f64, lobe_radius(e, 1.2)),
+                    |u| sample_phong(n, v, e, u),
+                    |l| pdf_phong(n, l, v, e) as f64,
+                );
             }
         }
     }
