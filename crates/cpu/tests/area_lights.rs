@@ -106,3 +106,45 @@ fn occluder_edge_under_light_centre_gives_half_shadow() {
     let lit_open = irradiance_at(a, b, h, "", Vec3::new(0.5, 0.0, 0.0), 4096);
     assert!((lit / lit_open - 1.0).abs() < 1e-3, "{lit} vs {lit_open}");
 }
+
+#[test]
+fn cornell_box_obj_light_is_a_downward_area_light() {
+    // The shared Cornell box: its `light` material has Ke = [17, 12, 4]; the light's triangles
+    // become one mesh emitter of flux π·Ke·area, seen emitting from below (its winding faces
+    // down). Skipped with a reason when the shared scenes are absent.
+    let obj = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/scenes/cornell-box/CornellBox-Original.obj");
+    if !obj.exists() {
+        eprintln!("skipped: {} not found", obj.display());
+        return;
+    }
+    let toml = format!(
+        r#"
+[render]
+width = 3
+height = 3
+engine = "path"
+max_depth = 0
+[camera]
+position = [0, 1, 0.03]
+look_at = [0, 2, 0.03]
+up = [0, 0, -1]
+fov = 5
+[[object]]
+type = "mesh"
+file = "{}"
+"#,
+        obj.display()
+    );
+    let s = scene(&toml);
+    let w = World::new(&s);
+    assert_eq!(w.emitters.len(), 1, "one emissive mesh");
+    let p = w.emitters[0].power();
+    assert!((p.x / p.z - 17.0 / 4.0).abs() < 1e-4 && p.x > 0.0, "power {p}");
+    let img = common::render_scene(&s, 1);
+    let c = img.get(1, 1);
+    assert!(
+        (c - Vec3::new(17.0, 12.0, 4.0)).abs().max_element() < 1e-4,
+        "centre pixel {c}: the light's emission from below"
+    );
+}

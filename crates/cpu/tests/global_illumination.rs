@@ -339,3 +339,23 @@ irradiance = 1
     assert!(t.iter().all(|(m, _)| m.is_finite()));
     let _ = DVec3::ZERO;
 }
+
+#[test]
+fn path_image_is_identical_on_one_and_two_threads() {
+    // Reproducible from the seed: every random number comes from (seed, pixel, sample).
+    let mut s = scene(DIRECT_SCENE);
+    s.render.engine = illum_core::scene::Engine::Path;
+    s.render.max_depth = 6;
+    s.render.samples = 4;
+    let a = render_scene(&s, 1);
+    let b = render_scene(&s, 2);
+    for y in 0..s.render.height {
+        for x in 0..s.render.width {
+            assert_eq!(
+                a.get(x, y).to_array().map(f32::to_bits),
+                b.get(x, y).to_array().map(f32::to_bits),
+                "({x}, {y})"
+            );
+        }
+    }
+}
