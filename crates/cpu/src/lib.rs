@@ -7,8 +7,8 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod accel;
-pub mod path;
 pub mod render;
+pub mod path;
 pub mod sampling;
 pub mod trace;
 pub mod world;

@@ -131,6 +131,22 @@ fn read_render(t: &Table) -> Result<RenderSettings, SceneError> {
     Ok(r)
 }
 
+#[cfg(test)]
+mod path_convention_tests {
+    use super::*;
+
+    const SCENE: &str = "[render]\nengine = \"path\"\nconvention = \"lecture\"\n[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n";
+
+    #[test]
+    fn path_engine_with_lecture_convention_is_refused_with_the_reason() {
+        let e = load_str(SCENE, "s.toml", Format::Toml, None).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("s.toml:3: render.convention:") && msg.contains("energy-conserving"), "{msg}");
+        let ok = SCENE.replace("convention = \"lecture\"\n", "");
+        assert_eq!(load_str(&ok, "s.toml", Format::Toml, None).map(|s| s.render.engine).ok(), Some(Engine::Path));
+    }
+}
+
 fn read_camera(t: &Table) -> Result<Camera, SceneError> {
     let c = Camera {
         position: t.vec3("position", None)?,
@@ -319,20 +335,4 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
     let l = Light { kind, color: t.color("color", Vec3::ONE)?, shadows: t.bool("shadows", true)? };
     t.finish()?;
     Ok(l)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    const SCENE: &str = "[render]\nengine = \"path\"\nconvention = \"lecture\"\n[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n";
-
-    #[test]
-    fn path_engine_with_lecture_convention_is_refused_with_the_reason() {
-        let e = load_str(SCENE, "s.toml", Format::Toml, None).unwrap_err();
-        let msg = e.to_string();
-        assert!(msg.contains("s.toml:3: render.convention:") && msg.contains("energy-conserving"), "{msg}");
-        let ok = SCENE.replace("convention = \"lecture\"\n", "");
-        assert_eq!(load_str(&ok, "s.toml", Format::Toml, None).map(|s| s.render.engine).ok(), Some(Engine::Path));
-    }
 }
