@@ -102,12 +102,23 @@ impl<'a> PathTracer<'a> {
     }
 
     /// Whether the segment from `p` (geometric normal `ng`) along unit `l` is clear for
-    /// `dist` (short of the end by a relative 1e-4, the light's own surface), or to infinity.
+    /// `dist` (short of the end by a relative 1e-4), or to infinity: for delta lights.
     fn clear(&self, p: Vec3, ng: Vec3, l: Vec3, dist: f32, rays: &mut u64) -> bool {
         *rays += 1;
         let o = self.world.offset(p, ng, l);
         let t_max = if dist.is_finite() { (o - (p + l * dist)).length() * (1.0 - 1e-4) } else { f32::INFINITY };
         !self.world.occluded(o, l, 0.0, t_max)
+    }
+
+    /// Whether the segment from `p` (moved off the surface along `l`) to the point `target`
+    /// on a light is clear; aimed at the point itself and stopping short by a relative 1e-4
+    /// (the point lies on the light's surface, which must not count).
+    fn clear_to(&self, p: Vec3, ng: Vec3, l: Vec3, target: Vec3, rays: &mut u64) -> bool {
+        *rays += 1;
+        let o = self.world.offset(p, ng, l);
+        let d = target - o;
+        let len = d.length();
+        len > 0.0 && !self.world.occluded(o, d / len, 0.0, len * (1.0 - 1e-4))
     }
 
     /// Next-event estimation at a vertex: β-free radiance reflected towards V from every
@@ -148,7 +159,7 @@ impl<'a> PathTracer<'a> {
                 continue;
             }
             let f = brdf(m, n, es.wi, v);
-            if f == Vec3::ZERO || !self.clear(p, ng, es.wi, es.dist, rays) {
+            if f == Vec3::ZERO || !self.clear_to(p, ng, es.wi, es.p, rays) {
                 continue;
             }
             let w = power_heuristic(es.pdf, bsdf_pdf(m, lobes, n, es.wi, v));

@@ -71,14 +71,20 @@ impl<'a> Tracer<'a> {
         !self.world.occluded(o, l, 0.0, t_max)
     }
 
-    /// Whether the segment from the hit to the point at `dist` along unit `l` is clear.
-    fn segment_clear(&self, hit: &Hit, ng: Vec3, l: Vec3, dist: f32, rays: &mut u64) -> bool {
+    /// Whether the segment from the hit (moved off the surface along `l`) to the point
+    /// `target` on a light is clear.
+    fn segment_clear(&self, hit: &Hit, ng: Vec3, l: Vec3, target: Vec3, rays: &mut u64) -> bool {
         *rays += 1;
         let o = self.world.offset(hit.p, ng, l);
-        // Stop short of the light's own surface by a relative 1e-4: the sampled point lies on
-        // it, and f32 intersection of the same surface can land on either side.
-        let t_max = (o - (hit.p + l * dist)).length() * (1.0 - 1e-4);
-        !self.world.occluded(o, l, 0.0, t_max)
+        let d = target - o;
+        let len = d.length();
+        if !(len > 0.0) {
+            return false;
+        }
+        // Aimed at the sampled point itself (not along l from the moved origin, which would
+        // meet a curved light at a slightly different depth), stopping short of it by a
+        // relative 1e-4: the point lies on the light's surface, which must not count.
+        !self.world.occluded(o, d / len, 0.0, len * (1.0 - 1e-4))
     }
 
     /// Direct light from every area light: `light_samples` stratified samples each, terms as
@@ -101,7 +107,7 @@ impl<'a> Tracer<'a> {
                     continue;
                 }
                 let lit = n.dot(es.wi) > 0.0 && ng.dot(es.wi) > 0.0;
-                let vis = if lit && self.segment_clear(hit, ng, es.wi, es.dist, rays) { 1.0 } else { 0.0 };
+                let vis = if lit && self.segment_clear(hit, ng, es.wi, es.p, rays) { 1.0 } else { 0.0 };
                 terms += light_terms(m, self.convention, n, v, es.wi, e, e_rgb / e, vis);
             }
         }

@@ -358,10 +358,10 @@ impl Emitter {
                     let phi = 2.0 * std::f32::consts::PI * u.y;
                     let (t, b) = illum_core::shading::basis(axis);
                     let wi = (t * (sin_a * phi.cos()) + b * (sin_a * phi.sin()) + axis * cos_a).normalize();
-                    // Distance to the near intersection along wi (clamped at the tangent).
-                    let dc = d * cos_a;
-                    let disc = (r * r - d2 * sin_a * sin_a).max(0.0);
-                    let dist = dc - disc.sqrt();
+                    // The point is where the ray meets the sphere, by the same robust root the
+                    // intersector uses (so that shadow rays agree with it); a direction on the
+                    // cone's edge that just misses in f32 takes the point of closest approach.
+                    let dist = intersect_sphere(c, r, x, wi, 0.0, f32::INFINITY).unwrap_or_else(|| to_c.dot(wi));
                     let pdf = 1.0 / (2.0 * std::f32::consts::PI * one_minus_cos_max);
                     if !(dist > 0.0 && pdf.is_finite()) {
                         return None;

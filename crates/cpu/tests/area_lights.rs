@@ -148,3 +148,48 @@ file = "{}"
         "centre pixel {c}: the light's emission from below"
     );
 }
+
+#[test]
+fn sphere_light_irradiance_matches_closed_form() {
+    // A Lambertian sphere of radius r and radiance L_e whose centre is at distance d straight
+    // above the point (and wholly above its horizon) gives E = π·L_e·(r/d)²: the projected
+    // solid angle of its cap. Sampled by the solid angle of the visible cap.
+    let (r, d) = (0.3f64, 1.2f64);
+    let toml = format!(
+        r#"
+[render]
+light_samples = 1024
+[camera]
+position = [0, 0.5, 3]
+look_at = [0, 0, 0]
+fov = 10
+[[material]]
+name = "floor"
+diffuse = [{RHO}, {RHO}, {RHO}]
+[[material]]
+name = "lamp"
+emission = [{LE}, {LE}, {LE}]
+[[object]]
+type = "plane"
+point = [0, 0, 0]
+normal = [0, 1, 0]
+material = "floor"
+[[object]]
+type = "sphere"
+center = [0, {d}, 0]
+radius = {r}
+material = "lamp"
+"#
+    );
+    let s = scene(&toml);
+    let w = World::new(&s);
+    let t = Tracer::new(&s, &w);
+    let from = Vec3::new(0.0, 0.5, 3.0);
+    let mut rays = 0;
+    let l = t.radiance(from, (-from).normalize(), &mut Rng::new(4, 0, 0), &mut rays);
+    let e = l.x as f64 * PI / RHO;
+    let expect = PI * LE * (r / d).powi(2);
+    eprintln!("sphere light: E = {e:.6}, closed form {expect:.6}, relative error {:.2e}", (e - expect) / expect);
+    // 1 %, as for the rectangle; the cone sampling leaves only the cos θ variation (~1e-4).
+    assert!((e - expect).abs() / expect < 0.01, "E = {e}, closed form {expect}");
+}

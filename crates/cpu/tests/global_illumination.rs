@@ -132,8 +132,8 @@ material = "glow"
     eprintln!("furnace: worst pixel relative error {worst:.2e}");
 }
 
-/// Point, spot and directional lights and a small area light over Lambert, Phong and
-/// Blinn-Phong surfaces.
+/// Point, spot and directional lights and two area lights (a quad, a sphere) over Lambert,
+/// Phong and Blinn-Phong surfaces.
 const DIRECT_SCENE: &str = r#"
 [render]
 width = 20
@@ -182,9 +182,14 @@ radius = 0.6
 material = "blinn"
 [[object]]
 type = "quad"
-corner = [-0.4, 2.2, -0.6]
-edge1 = [0.8, 0, 0]
-edge2 = [0, 0, 0.5]
+corner = [-0.8, 1.7, -0.6]
+edge1 = [1.6, 0, 0]
+edge2 = [0, 0, 0.8]
+material = "lamp"
+[[object]]
+type = "sphere"
+center = [1.5, 0.35, 0.9]
+radius = 0.35
 material = "lamp"
 [[light]]
 type = "point"
@@ -208,9 +213,9 @@ color = [0.9, 0.9, 1.0]
 fn path_direct_only_equals_trace_z_test() {
     let mut s = scene(DIRECT_SCENE);
     let w = World::new(&s);
-    let t = pixel_stats(&s, &Tracer::new(&s, &w), 256);
+    let t = pixel_stats(&s, &Tracer::new(&s, &w), 1024);
     s.render.engine = illum_core::scene::Engine::Path;
-    let p = pixel_stats(&s, &PathTracer::new(&s, &w), 1024);
+    let p = pixel_stats(&s, &PathTracer::new(&s, &w), 8192);
     let zc = z_critical(3 * t.len());
     let (mut worst, mut lit) = (0.0f64, 0);
     for (k, ((mt, vt), (mp, vp))) in t.iter().zip(&p).enumerate() {
@@ -228,6 +233,9 @@ fn path_direct_only_equals_trace_z_test() {
                 lit += 1;
             }
             worst = worst.max(z.abs());
+            if z.abs() > 3.0 {
+                eprintln!("  |z| > 3: pixel {k} channel {c}: path {:.5} ± {:.5} vs trace {:.5} ± {:.5}, z = {z:.2}", mp[c], vp[c].sqrt(), mt[c], vt[c].sqrt());
+            }
             assert!(
                 z.abs() < zc,
                 "pixel {k} channel {c}: path {} ± {} vs trace {} ± {}: z = {z:.2} beyond {zc:.2}",
