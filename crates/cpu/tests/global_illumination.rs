@@ -234,7 +234,13 @@ fn path_direct_only_equals_trace_z_test() {
             }
             worst = worst.max(z.abs());
             if z.abs() > 3.0 {
-                eprintln!("  |z| > 3: pixel {k} channel {c}: path {:.5} ± {:.5} vs trace {:.5} ± {:.5}, z = {z:.2}", mp[c], vp[c].sqrt(), mt[c], vt[c].sqrt());
+                eprintln!(
+                    "  |z| > 3: pixel {k} channel {c}: path {:.5} ± {:.5} vs trace {:.5} ± {:.5}, z = {z:.2}",
+                    mp[c],
+                    vp[c].sqrt(),
+                    mt[c],
+                    vt[c].sqrt()
+                );
             }
             assert!(
                 z.abs() < zc,

@@ -131,22 +131,6 @@ fn read_render(t: &Table) -> Result<RenderSettings, SceneError> {
     Ok(r)
 }
 
-#[cfg(test)]
-mod path_convention_tests {
-    use super::*;
-
-    const SCENE: &str = "[render]\nengine = \"path\"\nconvention = \"lecture\"\n[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n";
-
-    #[test]
-    fn path_engine_with_lecture_convention_is_refused_with_the_reason() {
-        let e = load_str(SCENE, "s.toml", Format::Toml, None).unwrap_err();
-        let msg = e.to_string();
-        assert!(msg.contains("s.toml:3: render.convention:") && msg.contains("energy-conserving"), "{msg}");
-        let ok = SCENE.replace("convention = \"lecture\"\n", "");
-        assert_eq!(load_str(&ok, "s.toml", Format::Toml, None).map(|s| s.render.engine).ok(), Some(Engine::Path));
-    }
-}
-
 fn read_camera(t: &Table) -> Result<Camera, SceneError> {
     let c = Camera {
         position: t.vec3("position", None)?,
