@@ -84,7 +84,7 @@ pub fn load_str(text: &str, file: &str, format: Format, base_dir: Option<&Path>)
     }
     top.finish()?;
 
-    let scene = Scene { render, camera, ambient, materials, objects, lights, source: None, warnings };
+    let scene = Scene { render, camera, ambient, materials, declared_materials: declared, objects, lights, source: None, warnings };
     if scene.ambient.irradiance == AmbientIrradiance::Auto {
         if let Err(msg) = crate::ambient::check_auto(&scene) {
             let off = root_key_offset(&root, "ambient");
@@ -252,7 +252,10 @@ fn read_object(
             let mat = material_index(t, materials, declared, true)?.unwrap_or(0);
             let point = t.vec3("point", Some(Vec3::ZERO))?;
             let normal = t.direction("normal", None)?;
-            (Shape::Plane { point: m.transform_point3(point), normal: (normal_m * normal).normalize() }, mat)
+            let n = normal_m * normal;
+            // Keep an already-unit normal bit for bit (saved scenes round-trip exactly).
+            let n = if (n.length() - 1.0).abs() < 1e-6 { n } else { n.normalize() };
+            (Shape::Plane { point: m.transform_point3(point), normal: n }, mat)
         }
         "quad" => {
             let mat = material_index(t, materials, declared, true)?.unwrap_or(0);
@@ -271,7 +274,15 @@ fn read_object(
             let smooth = t.bool("smooth", true)?;
             let path = base.join(&file);
             let opts = obj::MeshOptions { smooth, world_from_object: m, material_override: over };
-            let mesh: Mesh = obj::load(&path, &opts, materials, warnings).map_err(|e| t.err("file", e))?;
+            let mut mesh: Mesh = obj::load(&path, &opts, materials, warnings).map_err(|e| t.err("file", e))?;
+            mesh.source = Some(super::MeshSource {
+                file,
+                smooth,
+                translate,
+                rotate,
+                scale,
+                material: over.map(|i| materials[i as usize].name.clone()),
+            });
             (Shape::Mesh(Arc::new(mesh)), over.unwrap_or(0))
         }
     };
@@ -299,7 +310,7 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
                 let inner = t.num_in("inner", Some(0.75 * cutoff), &format!("in 0 ..< cutoff = {cutoff} (degrees)"), |x| {
                     (0.0..cutoff).contains(&x)
                 })?;
-                Falloff::Smooth { inner: (inner as f32).to_radians() }
+                Falloff::Smooth { inner: inner.to_radians() as f32 } // f64 first: exact round trip
             } else {
                 if t.has("inner") {
                     return Err(t.err("inner", "applies only with falloff = \"smooth\""));
@@ -309,7 +320,7 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
             LightKind::Spot {
                 position: t.vec3("position", None)?,
                 direction: t.direction("direction", None)?,
-                cutoff: (cutoff as f32).to_radians(),
+                cutoff: cutoff.to_radians() as f32,
                 exponent: t.num_in("exponent", Some(0.0), "≥ 0", |x| x >= 0.0)? as f32,
                 power: power(t)?,
                 falloff,
@@ -319,4 +330,65 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
     let l = Light { kind, color: t.color("color", Vec3::ONE)?, shadows: t.bool("shadows", true)? };
     t.finish()?;
     Ok(l)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every ```toml block of docs/scene-format.md is a complete scene that loads.
+    #[test]
+    fn docs_examples_parse() {
+        let doc = include_str!("../../../../docs/scene-format.md");
+        let mut n = 0;
+        for (k, block) in doc.split("```toml\n").skip(1).enumerate() {
+            let text = block.split("```").next().unwrap_or("");
+            load_str(text, &format!("docs/scene-format.md[block {k}]"), Format::Toml, None).unwrap_or_else(|e| panic!("{e}"));
+            n += 1;
+        }
+        assert!(n >= 2, "only {n} examples found");
+    }
+
+    #[test]
+    fn defaults_follow_the_spec_notes() {
+        let s = load_str(
+            "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n[[material]]\nname = \"m\"\n[[light]]\ntype = \"spot\"\nposition = [0, 1, 0]\ndirection = [0, -1, 0]\ncutoff = 40\nfalloff = \"smooth\"\npower = 1\n[ambient]\nocclusion_distance = inf\n",
+            "t.toml",
+            Format::Toml,
+            None,
+        )
+        .unwrap();
+        let m = &s.materials[0];
+        assert_eq!(m.model, Model::Lambert);
+        assert_eq!(m.ambient, m.diffuse);
+        assert_eq!(s.camera.up, Vec3::Y);
+        assert_eq!(s.ambient.color, Vec3::ONE);
+        assert_eq!(s.ambient.occlusion_distance, f32::INFINITY);
+        match s.lights[0].kind {
+            LightKind::Spot { falloff: Falloff::Smooth { inner }, exponent, .. } => {
+                assert!((inner - 30f32.to_radians()).abs() < 1e-6);
+                assert_eq!(exponent, 0.0);
+            }
+            ref k => panic!("{k:?}"),
+        }
+    }
+
+    #[test]
+    fn transforms_apply_scale_then_rotations_xyz_then_translation() {
+        let s = load_str(
+            "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n[[material]]\nname = \"m\"\n[[object]]\ntype = \"sphere\"\ncenter = [1, 0, 0]\nradius = 1\nscale = 2\nrotate = [0, 90, 0]\ntranslate = [0, 1, 0]\nmaterial = \"m\"\n",
+            "t.toml",
+            Format::Toml,
+            None,
+        )
+        .unwrap();
+        match s.objects[0].shape {
+            Shape::Sphere { center, radius } => {
+                // (1,0,0) ·2 → (2,0,0), 90° about Y → (0,0,−2), +Y → (0,1,−2)
+                assert!((center - Vec3::new(0.0, 1.0, -2.0)).length() < 1e-5, "{center}");
+                assert_eq!(radius, 2.0);
+            }
+            ref o => panic!("{o:?}"),
+        }
+    }
 }
