@@ -76,6 +76,9 @@ fn bsdf_pdf(m: &Material, lobes: &Lobes, n: Vec3, l: Vec3, v: Vec3) -> f32 {
         p += lobes.specular
             * match m.model {
                 Model::Lambert => 0.0,
+                // n = 0: max(V·R, 0)^0 is 1 on the whole hemisphere, also where V·R < 0,
+                // which the lobe around R_v never reaches; the cosine pdf covers it.
+                Model::Phong if m.shininess == 0.0 => pdf_lambert(n, l),
                 Model::Phong => pdf_phong(n, l, v, m.shininess),
                 Model::BlinnPhong => pdf_blinn_phong(n, l, v, m.shininess),
             };
@@ -223,6 +226,7 @@ impl<'a> PathTracer<'a> {
                 } else if lobes.specular > 0.0 {
                     match m.model {
                         Model::Lambert => None,
+                        Model::Phong if m.shininess == 0.0 => Some(sample_lambert(n, u)),
                         Model::Phong => sample_phong(n, v, m.shininess, u),
                         Model::BlinnPhong => sample_blinn_phong(n, v, m.shininess, u),
                     }
