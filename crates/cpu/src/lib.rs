@@ -8,8 +8,8 @@
 
 pub mod accel;
 pub mod bench;
-pub mod render;
 pub mod path;
+pub mod render;
 pub mod sampling;
 pub mod trace;
 pub mod world;

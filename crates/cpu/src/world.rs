@@ -229,7 +229,13 @@ impl World {
             let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * s.sign;
             let w = 1.0 - h.u - h.v;
             let ns = (s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v).normalize_or_zero();
-            let ns = if ns == Vec3::ZERO { ng } else if ns.dot(ng) < 0.0 { -ns } else { ns };
+            let ns = if ns == Vec3::ZERO {
+                ng
+            } else if ns.dot(ng) < 0.0 {
+                -ns
+            } else {
+                ns
+            };
             let p = v[0] * w + v[1] * h.u + v[2] * h.v;
             hit = Some(Hit { t: h.t, p, ng, ns, material: s.material, light: s.light });
         }
