@@ -160,7 +160,7 @@ def test_attribute_edits_are_validated_and_take_effect():
 
 
 def test_bad_scene_raises_scene_error_with_file_line_and_key():
-    with pytest.raises(illum.SceneError, match=r"bad\.toml:22: light\[0\]\.power: must be ≥ 0"):
+    with pytest.raises(illum.SceneError, match=r"bad\.toml:20: light\[0\]\.power: must be ≥ 0"):
         illum.Scene.from_toml(LAMBERT.replace("power = 150", "power = -1"), name="bad.toml")
     with pytest.raises(illum.SceneError, match="cannot read scene file"):
         illum.Scene.load("/nonexistent/scene.toml")
@@ -168,16 +168,17 @@ def test_bad_scene_raises_scene_error_with_file_line_and_key():
 
 def test_scene_built_in_code_renders():
     s = illum.Scene()
-    s.render.width = 32
-    s.render.height = 24
+    s.camera.position = [0, 0, 5]
+    s.render.width = 33
+    s.render.height = 25
     s.add_material("red", diffuse=[0.8, 0.1, 0.1])
     s.add_sphere([0, 0, 0], 1.0, material="red")
     s.add_light(illum.PointLight(position=[0, 0, 5], power=100))
     img = s.render_image()
     # Centre pixel faces the light head-on at r = 4: L = ρ/π · Φ/(4π·16).
-    c = img[12, 16]
+    c = img[12, 16]  # the centre pixel of 33×25 looks exactly at the pole (0, 0, 1)
     want = 0.8 / math.pi * 100 / (4 * math.pi * 16)
-    assert abs(c[0] - want) / want < 2e-3  # pixel centre is slightly off the exact pole
+    assert abs(c[0] - want) / want < 1e-5
 
 
 def test_save_and_load_image_round_trip(tmp_path):
