@@ -51,6 +51,11 @@ pub struct Args {
     /// On Ctrl-C, write the tiles finished so far (the rest black) instead of nothing
     #[arg(long)]
     partial: bool,
+    /// Also write the per-term layers (emission, ambient, diffuse, specular, mirror, [indirect],
+    /// albedo, normal, depth, [shadow, ao]) that sum to the beauty: one multi-layer EXR
+    /// (`<layer>.R/G/B`, `<layer>.Y`), or with .png one PNG per layer beside the output
+    #[arg(long)]
+    layers: bool,
 }
 
 /// Set by the SIGINT handler; the frame loop polls it between pixels.
@@ -158,11 +163,18 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         }
     };
     let opts = RenderOptions { threads: a.threads, progress: Some(&progress), cancel: Some(&CANCEL) };
-    let result = illum_cpu::render(&scene, &world, &opts);
+    let result = if a.layers {
+        illum_cpu::layers::render_layers(&scene, &world, &opts).map(|lo| {
+            let layers = lo.layers.clone();
+            (illum_cpu::RenderOutput { image: lo.beauty, rays: lo.rays, seconds: lo.seconds, threads: lo.threads }, Some(layers))
+        })
+    } else {
+        illum_cpu::render(&scene, &world, &opts).map(|o| (o, None))
+    };
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let out = match result {
+    let (out, layers) = match result {
         Ok(out) => out,
         Err(RenderError::Cancelled(partial)) => {
             if a.partial {
@@ -175,7 +187,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         }
         Err(e) => return Err(e.into()),
     };
-    image::save(&out.image, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?;
+    match &layers {
+        Some(layers) => crate::layers_out::write(&out.image, layers, &a.output, r.exposure, r.tonemap)?,
+        None => image::save(&out.image, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?,
+    }
     eprintln!(
         "{}×{} {} ({}), {} spp, {} threads: {:.3} s render (+{:.3} s BVH), {:.2} M rays/s → {}",
         r.width,

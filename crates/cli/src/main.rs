@@ -4,6 +4,7 @@ mod cmd_bench;
 mod cmd_check;
 mod cmd_demo;
 mod cmd_render;
+mod layers_out;
 
 use clap::{Parser, Subcommand};
 

@@ -206,3 +206,27 @@ fn sigint_stops_the_render_with_status_130_and_keeps_the_old_file() {
     let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(names.len(), 1, "{names:?}");
 }
+
+#[test]
+fn layers_exr_names_channels_as_blender_does_and_png_writes_one_file_per_layer() {
+    let dir = tmpdir("layers");
+    let out = illum(&["render", "--width", "40", "--height", "24", "--layers", "-o", "l.exr"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (w, h, chans) = illum_core::image::load_exr_channels(&dir.join("l.exr")).unwrap();
+    assert_eq!((w, h), (40, 24));
+    let names: Vec<&str> = chans.iter().map(|c| c.0.as_str()).collect();
+    for n in ["R", "G", "B", "diffuse.R", "specular.G", "ambient.B", "mirror.R", "normal.B", "depth.Y", "shadow.Y", "ao.Y"] {
+        assert!(names.contains(&n), "{n} missing from {names:?}");
+    }
+    // R = Σ additive layers' R, per pixel.
+    let ch = |n: &str| &chans.iter().find(|c| c.0 == n).unwrap().1;
+    for i in 0..(w * h) as usize {
+        let sum: f32 = ["emission.R", "ambient.R", "diffuse.R", "specular.R", "mirror.R"].iter().map(|n| ch(n)[i]).sum();
+        assert!((sum - ch("R")[i]).abs() <= 1e-6 * ch("R")[i].abs().max(1.0));
+    }
+    let out = illum(&["render", "--width", "40", "--height", "24", "--layers", "-o", "l.png"], &dir);
+    assert!(out.status.success());
+    for n in ["diffuse", "specular", "ambient", "normal", "depth", "ao"] {
+        assert!(dir.join(format!("l.{n}.png")).is_file(), "l.{n}.png");
+    }
+}

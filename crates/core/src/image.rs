@@ -130,3 +130,51 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
+
+/// One named layer of a multi-layer EXR: RGB (`<name>.R/G/B`) or a scalar (`<name>.Y`).
+pub struct NamedLayer<'a> {
+    pub name: &'a str,
+    pub scalar: bool,
+    pub image: &'a Image,
+}
+
+/// Writes one EXR part with the beauty as R, G, B and each layer as `<layer>.R/.G/.B` or
+/// `<layer>.Y`, as Blender and Nuke name them (linear f32).
+pub fn save_exr_layers(beauty: &Image, layers: &[NamedLayer], path: &Path) -> Result<(), String> {
+    use exr::prelude::*;
+    let (w, h) = (beauty.width as usize, beauty.height as usize);
+    let chan = |name: String, img: &self::Image, c: usize| AnyChannel::new(name.as_str(), FlatSamples::F32(img.pixels.iter().map(|p| p[c]).collect()));
+    let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
+    for (c, n) in ["R", "G", "B"].iter().enumerate() {
+        list.push(chan(n.to_string(), beauty, c));
+    }
+    for l in layers {
+        if l.image.width != beauty.width || l.image.height != beauty.height {
+            return Err(format!("layer {} has a different size", l.name));
+        }
+        if l.scalar {
+            list.push(chan(format!("{}.Y", l.name), l.image, 0));
+        } else {
+            for (c, n) in ["R", "G", "B"].iter().enumerate() {
+                list.push(chan(format!("{}.{n}", l.name), l.image, c));
+            }
+        }
+    }
+    let layer = Layer::new((w, h), LayerAttributes::default(), Encoding::SMALL_LOSSLESS, AnyChannels::sort(list));
+    write_atomically(path, |tmp| exr::prelude::Image::from_layer(layer).write().to_file(tmp).map_err(|e| format!("{}: cannot write EXR: {e}", path.display())))
+}
+
+/// Reads every f32 channel of an EXR's first part by name (for tests and tools).
+pub fn load_exr_channels(path: &Path) -> Result<(u32, u32, Vec<(String, Vec<f32>)>), String> {
+    use exr::prelude::*;
+    let img = read_all_flat_layers_from_file(path).map_err(|e| format!("{}: cannot read EXR: {e}", path.display()))?;
+    let layer = img.layer_data.first().ok_or_else(|| format!("{}: no layers", path.display()))?;
+    let size = layer.size;
+    let chans = layer
+        .channel_data
+        .list
+        .iter()
+        .map(|c| (c.name.to_string(), (0..c.sample_data.len()).map(|i| c.sample_data.value_by_flat_index(i).to_f32()).collect()))
+        .collect();
+    Ok((size.width() as u32, size.height() as u32, chans))
+}

@@ -10,6 +10,7 @@ pub mod accel;
 pub mod bench;
 #[cfg(feature = "embree-baseline")]
 pub mod bench_embree;
+pub mod layers;
 pub mod path;
 pub mod render;
 pub mod sampling;

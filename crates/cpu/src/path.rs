@@ -33,8 +33,9 @@ use illum_core::scene::Scene;
 use illum_core::shading::blinn_phong::{pdf_blinn_phong, sample_blinn_phong};
 use illum_core::shading::lambert::{pdf_lambert, sample_lambert};
 use illum_core::shading::phong::{pdf_phong, sample_phong};
-use illum_core::shading::{brdf, reflect, Material, Model};
+use illum_core::shading::{brdf, lambert::lambert_f, reflect, specular_f, Material, Model};
 
+use crate::layers::Layers;
 use crate::render::Integrator;
 use crate::sampling::Rng;
 use crate::world::{EmitterShape, World, NO_LIGHT};
@@ -138,8 +139,10 @@ impl<'a> PathTracer<'a> {
         v: Vec3,
         rng: &mut Rng,
         rays: &mut u64,
-    ) -> Vec3 {
-        let mut sum = Vec3::ZERO;
+    ) -> [Vec3; 2] {
+        // [diffuse, specular]: the two lobes of f = ρd/π + ρs·f_s, kept apart for the layers.
+        let mut sum = [Vec3::ZERO; 2];
+        let split = |l: Vec3| [lambert_f(m.diffuse), m.specular * specular_f(m.model, n, l, v, m.shininess)];
         for light in &self.scene.lights {
             let Some(ls) = light.sample(p) else { continue };
             let cos = n.dot(ls.l);
@@ -149,7 +152,10 @@ impl<'a> PathTracer<'a> {
             if light.shadows && !self.clear(p, ng, ls.l, ls.distance, rays) {
                 continue;
             }
-            sum += light.color * (ls.e * cos) * brdf(m, n, ls.l, v);
+            let [fd, fs] = split(ls.l);
+            let k = light.color * (ls.e * cos);
+            sum[0] += k * fd;
+            sum[1] += k * fs;
         }
         for (li, em) in self.world.emitters.iter().enumerate() {
             let u = rng.next_2d();
@@ -161,18 +167,43 @@ impl<'a> PathTracer<'a> {
             if !(cos > 0.0 && ng.dot(es.wi) > 0.0) {
                 continue;
             }
-            let f = brdf(m, n, es.wi, v);
-            if f == Vec3::ZERO || !self.clear_to(p, ng, es.wi, es.p, rays) {
+            let [fd, fs] = split(es.wi);
+            if fd + fs == Vec3::ZERO || !self.clear_to(p, ng, es.wi, es.p, rays) {
                 continue;
             }
             let w = power_heuristic(es.pdf, bsdf_pdf(m, lobes, n, es.wi, v));
-            sum += es.le * f * (cos * w / es.pdf);
+            let k = es.le * (cos * w / es.pdf);
+            sum[0] += k * fd;
+            sum[1] += k * fs;
         }
         sum
     }
 
     /// Radiance along a camera ray, W/(m²·sr).
     pub fn trace_path(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Vec3 {
+        self.walk(origin, dir, rng, rays, None)
+    }
+
+    /// The same path, split into layers (see [`crate::layers`]): emission and the direct
+    /// diffuse/specular light at the first vertex; what follows a first mirror bounce is
+    /// `mirror`, what follows any other first bounce is `indirect`.
+    pub fn path_layers(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Layers {
+        let mut layers = Layers { depth: f32::INFINITY, ao: 1.0, ..Default::default() };
+        let total = self.walk(origin, dir, rng, rays, Some(&mut layers));
+        // The remainder after the first vertex's own terms, assigned by its first bounce.
+        let rest = total - layers.emission - layers.diffuse - layers.specular;
+        if layers.mirror == Vec3::ONE {
+            layers.mirror = rest;
+        } else {
+            layers.mirror = Vec3::ZERO;
+            layers.indirect = rest;
+        }
+        layers
+    }
+
+    /// One path; with `layers`, the first vertex's terms are recorded there (and
+    /// `layers.mirror` is set to ONE as a flag when the first bounce is the mirror lobe).
+    fn walk(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64, mut layers: Option<&mut Layers>) -> Vec3 {
         let max_depth = self.scene.render.max_depth;
         let mut beta = Vec3::ONE;
         let mut sum = Vec3::ZERO;
@@ -187,6 +218,11 @@ impl<'a> PathTracer<'a> {
             }
             let Some(hit) = self.world.intersect(o, d, 0.0, f32::INFINITY) else {
                 sum += beta * self.scene.render.background;
+                if bounce == 0 {
+                    if let Some(ly) = layers.as_deref_mut() {
+                        ly.emission = sum;
+                    }
+                }
                 break;
             };
             let m = &self.scene.materials[hit.material as usize];
@@ -202,18 +238,38 @@ impl<'a> PathTracer<'a> {
                 };
                 sum += beta * m.emission * w;
             }
+            let (ng, n) = if front { (hit.ng, hit.ns) } else { (-hit.ng, -hit.ns) };
+            if bounce == 0 {
+                if let Some(ly) = layers.as_deref_mut() {
+                    ly.emission = sum;
+                    ly.albedo = m.diffuse;
+                    ly.normal = n;
+                    ly.depth = hit.t;
+                }
+            }
             if bounce >= max_depth {
                 break;
             }
-            let (ng, n) = if front { (hit.ng, hit.ns) } else { (-hit.ng, -hit.ns) };
             let lobes = Lobes::of(m);
-            sum += beta * self.direct(m, &lobes, hit.p, hit.light, ng, n, v, rng, rays);
+            let [dd, ds] = self.direct(m, &lobes, hit.p, hit.light, ng, n, v, rng, rays);
+            sum += beta * (dd + ds);
+            if bounce == 0 {
+                if let Some(ly) = layers.as_deref_mut() {
+                    ly.diffuse = dd;
+                    ly.specular = ds;
+                }
+            }
 
             // Choose a lobe, then a direction from it.
             let pick = rng.next_f32();
             let u = rng.next_2d();
             let wi;
             if pick < lobes.mirror {
+                if bounce == 0 {
+                    if let Some(ly) = layers.as_deref_mut() {
+                        ly.mirror = Vec3::ONE; // flag: the first bounce is the mirror lobe
+                    }
+                }
                 wi = reflect(v, n);
                 if !(ng.dot(wi) > 0.0) {
                     break;

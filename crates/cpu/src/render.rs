@@ -86,6 +86,41 @@ pub fn render_with(
     opts: &RenderOptions,
 ) -> Result<RenderOutput, RenderError> {
     let start = Instant::now();
+    let sample = |o: Vec3, d: Vec3, rng: &mut Rng, rays: &mut u64| {
+        let l = integrator.radiance(o, d, rng, rays);
+        // A NaN or Inf never reaches a pixel: such a sample is dropped (counted as 0).
+        if l.is_finite() {
+            l
+        } else {
+            Vec3::ZERO
+        }
+    };
+    let (w, h) = (scene.render.width, scene.render.height);
+    let to_image = |px: Vec<Vec3>| Image { width: w, height: h, pixels: px };
+    match frame_loop(scene, opts, &sample)? {
+        Frame::Done { pixels, rays, threads } => {
+            Ok(RenderOutput { image: to_image(pixels), rays, seconds: start.elapsed().as_secs_f64(), threads })
+        }
+        Frame::Cancelled(pixels) => Err(RenderError::Cancelled(Box::new(to_image(pixels)))),
+    }
+}
+
+/// What the frame loop produced: every pixel (image order), or the finished tiles.
+pub(crate) enum Frame<T> {
+    Done { pixels: Vec<T>, rays: u64, threads: usize },
+    Cancelled(Vec<T>),
+}
+
+/// The tiled, parallel, reproducible loop over pixels and samples, for any per-sample value
+/// (radiance, or radiance split into layers); the pixel is the mean of its samples.
+pub(crate) fn frame_loop<T>(
+    scene: &Scene,
+    opts: &RenderOptions,
+    sample: &(dyn Fn(Vec3, Vec3, &mut Rng, &mut u64) -> T + Sync),
+) -> Result<Frame<T>, RenderError>
+where
+    T: Copy + Default + Send + std::ops::AddAssign + std::ops::Mul<f32, Output = T>,
+{
     let (w, h) = (scene.render.width, scene.render.height);
     let frame = scene.camera.frame(w, h);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -99,7 +134,7 @@ pub fn render_with(
     let total = w as u64 * h as u64;
     let rays = AtomicU64::new(0);
     let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-    let results: Vec<Option<Vec<Vec3>>> = pool.install(|| {
+    let results: Vec<Option<Vec<T>>> = pool.install(|| {
         tiles
             .par_iter()
             .map(|&(tx, ty)| {
@@ -107,7 +142,7 @@ pub fn render_with(
                     return None;
                 }
                 let mut local_rays = 0u64;
-                let px = render_tile(scene, &frame, integrator, tx, ty, &mut local_rays, &cancelled)?;
+                let px = render_tile(scene, &frame, sample, tx, ty, &mut local_rays, &cancelled)?;
                 rays.fetch_add(local_rays, Ordering::Relaxed);
                 let n = done.fetch_add(px.len() as u64, Ordering::Relaxed) + px.len() as u64;
                 if let Some(p) = opts.progress {
@@ -118,31 +153,34 @@ pub fn render_with(
             .collect()
     });
     let complete = results.iter().all(|r| r.is_some());
-    let mut image = Image::new(w, h);
+    let mut pixels = vec![T::default(); w as usize * h as usize];
     for (&(tx, ty), px) in tiles.iter().zip(results) {
         let Some(px) = px else { continue };
         let (x0, y0) = (tx * TILE, ty * TILE);
         let tw = TILE.min(w - x0);
         for (k, v) in px.into_iter().enumerate() {
             let (x, y) = (x0 + k as u32 % tw, y0 + k as u32 / tw);
-            image.set(x, y, v);
+            pixels[(y * w + x) as usize] = v;
         }
     }
     if !complete {
-        return Err(RenderError::Cancelled(Box::new(image)));
+        return Ok(Frame::Cancelled(pixels));
     }
-    Ok(RenderOutput { image, rays: rays.into_inner(), seconds: start.elapsed().as_secs_f64(), threads })
+    Ok(Frame::Done { pixels, rays: rays.into_inner(), threads })
 }
 
-fn render_tile(
+fn render_tile<T>(
     scene: &Scene,
     frame: &CameraFrame,
-    integrator: &dyn Integrator,
+    sample: &(dyn Fn(Vec3, Vec3, &mut Rng, &mut u64) -> T + Sync),
     tx: u32,
     ty: u32,
     rays: &mut u64,
     cancelled: &dyn Fn() -> bool,
-) -> Option<Vec<Vec3>> {
+) -> Option<Vec<T>>
+where
+    T: Copy + Default + std::ops::AddAssign + std::ops::Mul<f32, Output = T>,
+{
     let (w, h) = (scene.render.width, scene.render.height);
     let (x0, y0) = (tx * TILE, ty * TILE);
     let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
@@ -154,7 +192,7 @@ fn render_tile(
                 return None;
             }
             let pixel = y as u64 * w as u64 + x as u64;
-            let mut sum = Vec3::ZERO;
+            let mut sum = T::default();
             for s in 0..spp {
                 let mut rng = Rng::new(scene.render.seed, pixel, s as u64);
                 let off = if spp == 1 {
@@ -164,11 +202,9 @@ fn render_tile(
                 };
                 let dir = frame.direction(x as f32 + off.x, y as f32 + off.y);
                 *rays += 1;
-                let l = integrator.radiance(frame.origin, dir, &mut rng, rays);
-                // A NaN or Inf never reaches a pixel: such a sample is dropped (counted as 0).
-                sum += if l.is_finite() { l } else { Vec3::ZERO };
+                sum += sample(frame.origin, dir, &mut rng, rays);
             }
-            out.push(sum / spp as f32);
+            out.push(sum * (1.0 / spp as f32));
         }
     }
     Some(out)

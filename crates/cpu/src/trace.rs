@@ -28,6 +28,7 @@ use illum_core::light::Light;
 use illum_core::scene::Scene;
 use illum_core::shading::{ambient_term, light_terms, Convention, Material, Terms};
 
+use crate::layers::Layers;
 use crate::render::Integrator;
 use crate::sampling::{cosine_hemisphere, stratified_2d, Rng};
 use crate::world::{EmitterShape, Hit, World};
@@ -46,6 +47,11 @@ pub struct Shaded {
     pub emission: Vec3,
     pub terms: Terms,
     pub mirror: Vec3,
+    /// Shadow rays towards lights facing the surface, and how many were blocked.
+    pub shadow_rays: u32,
+    pub shadow_blocked: u32,
+    /// A(x), when the ambient term computed it.
+    pub ao: Option<f32>,
 }
 
 impl Shaded {
@@ -90,7 +96,7 @@ impl<'a> Tracer<'a> {
     /// Direct light from every area light: `light_samples` stratified samples each, terms as
     /// in the module documentation.
     #[allow(clippy::too_many_arguments)]
-    fn area_lights(&self, m: &Material, hit: &Hit, ng: Vec3, n: Vec3, v: Vec3, rng: &mut Rng, rays: &mut u64) -> Terms {
+    fn area_lights(&self, m: &Material, hit: &Hit, ng: Vec3, n: Vec3, v: Vec3, rng: &mut Rng, rays: &mut u64, out: &mut Shaded) {
         let mut terms = Terms::default();
         let k = self.scene.render.light_samples.max(1);
         for (li, em) in self.world.emitters.iter().enumerate() {
@@ -108,10 +114,14 @@ impl<'a> Tracer<'a> {
                 }
                 let lit = n.dot(es.wi) > 0.0 && ng.dot(es.wi) > 0.0;
                 let vis = if lit && self.segment_clear(hit, ng, es.wi, es.p, rays) { 1.0 } else { 0.0 };
+                if lit {
+                    out.shadow_rays += 1;
+                    out.shadow_blocked += (vis == 0.0) as u32;
+                }
                 terms += light_terms(m, self.convention, n, v, es.wi, e, e_rgb / e, vis);
             }
         }
-        terms
+        out.terms += terms;
     }
 
     /// A(x): the unoccluded fraction of the cosine-weighted hemisphere around `n`, with
@@ -153,16 +163,21 @@ impl<'a> Tracer<'a> {
 
         if self.e_a != Vec3::ZERO && m.ambient != Vec3::ZERO {
             let a = self.occlusion(hit.p, ng, n, rng, rays);
+            out.ao = Some(a);
             out.terms.ambient += ambient_term(m, self.convention, self.e_a, self.scene.ambient.color, a);
         }
         for light in &self.scene.lights {
             let Some(ls) = light.sample(hit.p) else { continue };
             let lit = n.dot(ls.l) > 0.0 && ls.e > 0.0;
             let s = if lit && self.visible(light, hit, ng, ls.l, ls.distance, rays) { 1.0 } else { 0.0 };
+            if lit {
+                out.shadow_rays += 1;
+                out.shadow_blocked += (s == 0.0) as u32;
+            }
             out.terms += light_terms(m, self.convention, n, v, ls.l, ls.e, light.color, s);
         }
         if !self.world.emitters.is_empty() {
-            out.terms += self.area_lights(m, hit, ng, n, v, rng, rays);
+            self.area_lights(m, hit, ng, n, v, rng, rays, &mut out);
         }
         if m.mirror != Vec3::ZERO && depth < self.scene.render.max_depth {
             let r = illum_core::shading::reflect(v, n);
@@ -171,6 +186,31 @@ impl<'a> Tracer<'a> {
             out.mirror = m.mirror * self.trace(o, r, depth + 1, rng, rays);
         }
         out
+    }
+
+    /// A camera ray split into layers (see [`crate::layers`]).
+    pub fn trace_layers(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Layers {
+        let Some(hit) = self.world.intersect(origin, dir, 0.0, f32::INFINITY) else {
+            return Layers { emission: self.scene.render.background, depth: f32::INFINITY, ao: 1.0, ..Default::default() };
+        };
+        let sh = self.shade(&hit, dir, 0, rng, rays);
+        let m = &self.scene.materials[hit.material as usize];
+        let front = hit.ng.dot(-dir) > 0.0;
+        let (ng, n) = if front { (hit.ng, hit.ns) } else { (-hit.ng, -hit.ns) };
+        let ao = sh.ao.unwrap_or_else(|| self.occlusion(hit.p, ng, n, rng, rays));
+        Layers {
+            emission: sh.emission,
+            ambient: sh.terms.ambient,
+            diffuse: sh.terms.diffuse,
+            specular: sh.terms.specular,
+            mirror: sh.mirror,
+            indirect: Vec3::ZERO,
+            albedo: m.diffuse,
+            normal: n,
+            depth: hit.t,
+            shadow: if sh.shadow_rays > 0 { sh.shadow_blocked as f32 / sh.shadow_rays as f32 } else { 0.0 },
+            ao,
+        }
     }
 
     /// Radiance along a ray at recursion depth `depth`.
