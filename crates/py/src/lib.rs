@@ -152,9 +152,64 @@ impl NativeScene {
         seed: Option<u64>,
         threads: usize,
     ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        let s = self.with_overrides(engine, samples, width, height, seed)?;
+        let (w, h) = (s.render.width as usize, s.render.height as usize);
+        let img = run_cancellable(py, move |cancel| {
+            let world = World::new(&s);
+            illum_cpu::render(&s, &world, &RenderOptions { threads, progress: None, cancel: Some(cancel) }).map(|o| o.image)
+        })?;
+        let flat: Vec<f32> = img.pixels.iter().flat_map(|p| p.to_array()).collect();
+        let arr = PyArray1::from_vec(py, flat);
+        arr.reshape([h, w, 3])
+    }
+
+    /// Renders the per-term layers: a dict name → float32 array, (H, W, 3) or (H, W) for the
+    /// scalars (depth, shadow, ao), plus "beauty" = the sum of the additive layers.
+    #[pyo3(signature = (engine = None, samples = None, width = None, height = None, seed = None, threads = 0))]
+    #[allow(clippy::too_many_arguments)]
+    fn render_layers<'py>(
+        &self,
+        py: Python<'py>,
+        engine: Option<&str>,
+        samples: Option<u32>,
+        width: Option<u32>,
+        height: Option<u32>,
+        seed: Option<u64>,
+        threads: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.with_overrides(engine, samples, width, height, seed)?;
+        let (w, h) = (s.render.width as usize, s.render.height as usize);
+        let lo = run_cancellable(py, move |cancel| {
+            let world = World::new(&s);
+            illum_cpu::layers::render_layers(&s, &world, &RenderOptions { threads, progress: None, cancel: Some(cancel) })
+        })?;
+        let d = PyDict::new(py);
+        let rgb = |img: &illum_core::image::Image| -> PyResult<Bound<'py, PyAny>> {
+            let flat: Vec<f32> = img.pixels.iter().flat_map(|p| p.to_array()).collect();
+            Ok(PyArray1::from_vec(py, flat).reshape([h, w, 3])?.into_any())
+        };
+        d.set_item("beauty", rgb(&lo.beauty)?)?;
+        for l in &lo.layers {
+            if l.scalar {
+                let flat: Vec<f32> = l.image.pixels.iter().map(|p| p.x).collect();
+                d.set_item(l.name, PyArray1::from_vec(py, flat).reshape([h, w])?)?;
+            } else {
+                d.set_item(l.name, rgb(&l.image)?)?;
+            }
+        }
+        Ok(d)
+    }
+}
+
+impl NativeScene {
+    /// The loaded scene with a render call's overrides applied and checked.
+    fn with_overrides(&self, engine: Option<&str>, samples: Option<u32>, width: Option<u32>, height: Option<u32>, seed: Option<u64>) -> PyResult<illum_core::Scene> {
         let mut s = self.scene.clone();
         if let Some(e) = engine {
             s.render.engine = Engine::parse(e).ok_or_else(|| PyValueError::new_err(format!("unknown engine {e:?} (trace, path, raster)")))?;
+            if s.render.engine == Engine::Path && s.render.convention == Convention::Lecture {
+                return Err(PyValueError::new_err("engine \"path\" needs convention = \"physical\" (the lecture's unnormalised lobes do not conserve energy)"));
+            }
         }
         for (v, name) in [(samples, "samples"), (width, "width"), (height, "height")] {
             if v == Some(0) {
@@ -168,40 +223,41 @@ impl NativeScene {
         s.render.width = width.unwrap_or(s.render.width);
         s.render.height = height.unwrap_or(s.render.height);
         s.render.seed = seed.unwrap_or(s.render.seed);
-        let (w, h) = (s.render.width as usize, s.render.height as usize);
-        let cancel = Arc::new(AtomicBool::new(false));
-        let c2 = cancel.clone();
-        let worker = std::thread::spawn(move || {
-            let world = World::new(&s);
-            illum_cpu::render(&s, &world, &RenderOptions { threads, progress: None, cancel: Some(&c2) })
+        Ok(s)
+    }
+}
+
+/// Runs `f` on a worker thread without the GIL, waking every 20 ms to let Python deliver
+/// signals; Ctrl-C sets the cancel flag (the render stops within a pixel's work) and raises
+/// KeyboardInterrupt.
+fn run_cancellable<T: Send + 'static>(
+    py: Python<'_>,
+    f: impl FnOnce(&AtomicBool) -> Result<T, RenderError> + Send + 'static,
+) -> PyResult<T> {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let c2 = cancel.clone();
+    let worker = std::thread::spawn(move || f(&c2));
+    loop {
+        let done = py.detach(|| {
+            let t = std::time::Instant::now();
+            while !worker.is_finished() && t.elapsed().as_millis() < 20 {
+                std::thread::sleep(std::time::Duration::from_millis(2));
+            }
+            worker.is_finished()
         });
-        // Wait without the GIL, waking every 20 ms to let Python deliver signals.
-        loop {
-            let done = py.detach(|| {
-                let t = std::time::Instant::now();
-                while !worker.is_finished() && t.elapsed().as_millis() < 20 {
-                    std::thread::sleep(std::time::Duration::from_millis(2));
-                }
-                worker.is_finished()
-            });
-            if done {
-                break;
-            }
-            if let Err(e) = py.check_signals() {
-                cancel.store(true, Ordering::SeqCst);
-                let _ = py.detach(|| worker.join());
-                return Err(e);
-            }
+        if done {
+            break;
         }
-        let out = worker.join().map_err(|_| PyRuntimeError::new_err("the render thread panicked"))?;
-        let img = match out {
-            Ok(o) => o.image,
-            Err(RenderError::Cancelled(_)) => return Err(PyKeyboardInterrupt::new_err("render interrupted")),
-            Err(e) => return Err(PyValueError::new_err(e.to_string())),
-        };
-        let flat: Vec<f32> = img.pixels.iter().flat_map(|p| p.to_array()).collect();
-        let arr = PyArray1::from_vec(py, flat);
-        arr.reshape([h, w, 3])
+        if let Err(e) = py.check_signals() {
+            cancel.store(true, Ordering::SeqCst);
+            let _ = py.detach(|| worker.join());
+            return Err(e);
+        }
+    }
+    match worker.join().map_err(|_| PyRuntimeError::new_err("the render thread panicked"))? {
+        Ok(v) => Ok(v),
+        Err(RenderError::Cancelled(_)) => Err(PyKeyboardInterrupt::new_err("render interrupted")),
+        Err(e) => Err(PyValueError::new_err(e.to_string())),
     }
 }
 

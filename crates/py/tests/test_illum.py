@@ -208,3 +208,13 @@ def test_example_script_runs(tmp_path):
     r = subprocess.run([sys.executable, script, "--out", str(out), "--size", "48"], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert out.stat().st_size > 1000
+
+
+def test_render_layers_sum_to_beauty_and_match_render_image():
+    s = illum.Scene.demo("spheres")
+    layers = s.render_layers(width=64, height=36, samples=1)
+    total = sum(layers[k] for k in ["emission", "ambient", "diffuse", "specular", "mirror"])
+    np.testing.assert_allclose(total, layers["beauty"], rtol=1e-6, atol=1e-7)
+    img = s.render_image(width=64, height=36, samples=1)
+    np.testing.assert_allclose(layers["beauty"], img, rtol=1e-4, atol=1e-6)
+    assert layers["depth"].shape == (36, 64) and layers["normal"].shape == (36, 64, 3)

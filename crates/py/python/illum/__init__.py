@@ -210,6 +210,13 @@ class Scene:
         a = self._native.render_image(engine, samples, width, height, seed, threads)
         return Image(a)
 
+    def render_layers(self, engine: Optional[str] = None, samples: Optional[int] = None, width: Optional[int] = None,
+                      height: Optional[int] = None, seed: Optional[int] = None, threads: int = 0) -> Dict[str, np.ndarray]:
+        """The per-term layers as a dict name → float32 array: (H, W, 3) for emission, ambient,
+        diffuse, specular, mirror, indirect (path), albedo, normal; (H, W) for depth, shadow and
+        ao (trace); "beauty" is the sum of the additive layers."""
+        return self._native.render_layers(engine, samples, width, height, seed, threads)
+
     def __repr__(self) -> str:
         return (f"<illum.Scene {self.render.width}×{self.render.height}, {self._native.object_count()} objects, "
                 f"{self.triangle_count} triangles, {len(self.lights)} lights>")
