@@ -3,7 +3,9 @@
 
 pub mod ambient;
 pub mod camera;
+pub mod compare;
 pub mod demo;
+pub mod fit;
 pub mod image;
 pub mod light;
 pub mod scene;

@@ -29,6 +29,9 @@ pub struct Light {
     pub color: Vec3,
     /// Whether shadow rays are traced (S_i = 1 when false).
     pub shadows: bool,
+    /// glTF's `range` (scene units): E is multiplied by clamp(1 − (d/range)⁴, 0, 1) for point
+    /// and spot lights. None (scene files) = unlimited.
+    pub range: Option<f32>,
 }
 
 /// What a light delivers at a point.
@@ -46,6 +49,17 @@ impl Light {
     /// L, distance and E at point `x`. None where the light delivers nothing (outside a spot
     /// cone, or at the light's own position).
     pub fn sample(&self, x: Vec3) -> Option<LightSample> {
+        let s = self.sample_unlimited(x)?;
+        match self.range {
+            Some(r) if s.distance.is_finite() => {
+                let w = (1.0 - (s.distance / r).powi(4)).clamp(0.0, 1.0);
+                (w > 0.0).then_some(LightSample { e: s.e * w, ..s })
+            }
+            _ => Some(s),
+        }
+    }
+
+    fn sample_unlimited(&self, x: Vec3) -> Option<LightSample> {
         match &self.kind {
             LightKind::Point { position, power } => point::sample(*position, *power, x),
             LightKind::Directional { direction, irradiance } => Some(directional::sample(*direction, *irradiance)),

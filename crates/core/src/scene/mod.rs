@@ -3,8 +3,10 @@
 //! Units: lengths in scene units, angles in radians internally (degrees in files), colours as
 //! linear RGB, power Φ in watts, irradiance E in W/m², radiance L in W/(m²·sr).
 
+pub mod gltf;
 mod load;
 pub mod obj;
+pub mod set;
 pub mod tree;
 
 use std::path::PathBuf;
@@ -112,7 +114,12 @@ pub struct Ambient {
 
 impl Default for Ambient {
     fn default() -> Self {
-        Ambient { irradiance: AmbientIrradiance::Value(0.0), color: Vec3::ONE, occlusion_samples: 0, occlusion_distance: f32::INFINITY }
+        Ambient {
+            irradiance: AmbientIrradiance::Value(0.0),
+            color: Vec3::ONE,
+            occlusion_samples: 0,
+            occlusion_distance: f32::INFINITY,
+        }
     }
 }
 
@@ -137,11 +144,21 @@ impl Mesh {
 /// A surface of the scene.
 #[derive(Debug, Clone)]
 pub enum Shape {
-    Sphere { center: Vec3, radius: f32 },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
     /// Infinite plane through `point` with unit `normal`.
-    Plane { point: Vec3, normal: Vec3 },
+    Plane {
+        point: Vec3,
+        normal: Vec3,
+    },
     /// The parallelogram corner + s·edge1 + t·edge2, s, t ∈ [0, 1]; front face edge1 × edge2.
-    Quad { corner: Vec3, edge1: Vec3, edge2: Vec3 },
+    Quad {
+        corner: Vec3,
+        edge1: Vec3,
+        edge2: Vec3,
+    },
     Mesh(Arc<Mesh>),
 }
 
