@@ -7,12 +7,12 @@ use illum_core::scene::{AmbientIrradiance, Shape};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scene file (.toml or .json); absent: the built-in `spheres` demo
+    /// Scene file (.toml or .json, or a .gltf/.glb model); absent: the built-in `spheres` demo
     scene: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let s = crate::load_scene(a.scene.as_deref())?;
+    let s = crate::load_scene(a.scene.as_deref(), &[])?;
     let name = a.scene.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "<demo:spheres>".into());
     let count = |f: fn(&Shape) -> bool| s.objects.iter().filter(|o| f(&o.shape)).count();
     println!("{name}: ok");

@@ -13,11 +13,16 @@ use illum_cpu::{RenderOptions, World};
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Flags override the scene file's [render] table.\n\nExamples:\n  illum render                                  # built-in `spheres` demo → illum.png\n  illum render scene.toml -o out.exr            # linear radiance (W/(m²·sr)), unscaled\n  illum render scene.toml -o out.png --samples 16 --width 1920 --height 1080\n  illum render scene.toml --convention lecture --exposure -1 --tonemap aces"
+    after_help = "Flags override the scene file's [render] table.\n\nExamples:\n  illum render                                  # built-in `spheres` demo → illum.png\n  illum render scene.toml -o out.exr            # linear radiance (W/(m²·sr)), unscaled\n  illum render scene.toml -o out.png --samples 16 --width 1920 --height 1080\n  illum render scene.toml --convention lecture --exposure -1 --tonemap aces\n  illum render scene.toml --set materials.0.shininess=64 --set lights.0.power=20\n  illum render model.glb -o model.png           # a glTF 2.0 file as a whole scene (docs/gltf.md)"
 )]
 pub struct Args {
-    /// Scene file (.toml or .json); absent: the built-in `spheres` demo
+    /// Scene file (.toml or .json), or a .gltf/.glb model rendered as a whole scene; absent: the built-in `spheres` demo
     scene: Option<PathBuf>,
+    /// PATH=VALUE: edit the scene document before loading (repeatable), e.g. materials.0.shininess=64,
+    /// lights.1.power=20, camera.fov=30, render.width=640; `material`/`materials`, `light`/`lights`,
+    /// `object`/`objects` are the same arrays; VALUE is TOML (64, [1, 2, 3], true) or else a string
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    sets: Vec<illum_core::scene::set::Assignment>,
     /// Output image: .png (exposure, tone map, sRGB, 8-bit) or .exr (linear RGB f32 radiance)
     #[arg(short, long, default_value = "illum.png")]
     output: PathBuf,
@@ -91,7 +96,7 @@ fn apply_overrides(s: &mut Scene, a: &Args) -> anyhow::Result<()> {
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     image::file_kind(&a.output).map_err(anyhow::Error::msg)?;
-    let mut scene = crate::load_scene(a.scene.as_deref())?;
+    let mut scene = crate::load_scene(a.scene.as_deref(), &a.sets)?;
     apply_overrides(&mut scene, &a)?;
     let t0 = Instant::now();
     let world = World::new(&scene);

@@ -1,8 +1,14 @@
-//! `illum`: the command-line front end. Subcommands: render, check, demo.
+//! `illum`: the command-line front end. Subcommands: render, check, demo, and the study tools
+//! lobe, fit, compare, sheet.
 
 mod cmd_check;
+mod cmd_compare;
 mod cmd_demo;
+mod cmd_fit;
+mod cmd_lobe;
 mod cmd_render;
+mod cmd_sheet;
+mod font;
 
 use clap::{Parser, Subcommand};
 
@@ -31,6 +37,14 @@ enum Command {
     Check(cmd_check::Args),
     /// List the built-in scenes, or write one out as a TOML file to edit
     Demo(cmd_demo::Args),
+    /// Plot BRDF lobes in the plane of incidence (polar plot, .png or .svg; --csv for the values)
+    Lobe(cmd_lobe::Args),
+    /// Fit the Blinn-Phong exponent that best matches a Phong lobe (least squares, cos-weighted)
+    Fit(cmd_fit::Args),
+    /// Compare two images: RMSE, PSNR, max abs, mean relative error, SSIM; heat map; pass/fail exit code
+    Compare(cmd_compare::Args),
+    /// Render a grid of variants of a scene (--vary PATH=V1,V2,…) with row and column labels
+    Sheet(cmd_sheet::Args),
 }
 
 fn main() {
@@ -39,6 +53,10 @@ fn main() {
         Command::Render(a) => cmd_render::run(a),
         Command::Check(a) => cmd_check::run(a),
         Command::Demo(a) => cmd_demo::run(a),
+        Command::Lobe(a) => cmd_lobe::run(a),
+        Command::Fit(a) => cmd_fit::run(a),
+        Command::Compare(a) => cmd_compare::run(a),
+        Command::Sheet(a) => cmd_sheet::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -46,11 +64,24 @@ fn main() {
     }
 }
 
-/// Loads SCENE, or the named built-in demo when SCENE is absent.
-pub fn load_scene(path: Option<&std::path::Path>) -> anyhow::Result<illum_core::Scene> {
+/// Loads SCENE (a scene file, or a .gltf/.glb as a whole scene), or the built-in `spheres`
+/// demo when SCENE is absent, with the `--set` overrides applied to the document.
+pub fn load_scene(
+    path: Option<&std::path::Path>,
+    sets: &[illum_core::scene::set::Assignment],
+) -> anyhow::Result<illum_core::Scene> {
+    use illum_core::scene::set::SceneText;
     let scene = match path {
-        Some(p) => illum_core::scene::load_file(p)?,
-        None => illum_core::demo::load("spheres")?,
+        Some(p) if illum_core::scene::gltf::is_gltf(p) => {
+            if !sets.is_empty() {
+                anyhow::bail!("{}: --set edits scene files; for a glTF use the render flags, or a scene file with type = \"mesh\", file = \"{}\"", p.display(), p.display());
+            }
+            illum_core::scene::gltf::load_scene(p)?
+        }
+        Some(p) => SceneText::read(p)?.load(sets)?,
+        None => {
+            SceneText::from_str(illum_core::demo::source("spheres").unwrap_or_default(), "<demo:spheres>").load(sets)?
+        }
     };
     for w in &scene.warnings {
         eprintln!("warning: {w}");

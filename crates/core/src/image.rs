@@ -99,6 +99,22 @@ pub fn save(img: &Image, path: &Path, exposure: f32, tonemap: Tonemap) -> Result
     })
 }
 
+/// Writes 8-bit sRGB bytes (RGB, row-major, `width`·`height`·3 of them) as a PNG, atomically.
+/// For figures (plots, sheets, heat maps) that are already display-referred.
+pub fn save_srgb8_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), String> {
+    write_atomically(path, |tmp| {
+        ::image::save_buffer_with_format(
+            tmp,
+            rgb,
+            width,
+            height,
+            ::image::ExtendedColorType::Rgb8,
+            ::image::ImageFormat::Png,
+        )
+        .map_err(|e| format!("{}: cannot write PNG: {e}", path.display()))
+    })
+}
+
 /// Reads a PNG (decoded from sRGB to linear [0, 1]) or an EXR (linear radiance).
 pub fn load(path: &Path) -> Result<Image, String> {
     match file_kind(path)? {
