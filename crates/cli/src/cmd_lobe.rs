@@ -378,7 +378,8 @@ mod tests {
         let k = angles.iter().position(|&a| (a - 45.0).abs() < 1e-9).unwrap();
         assert!((cols[0][k] - 34.0 / (2.0 * PI)).abs() < 1e-4, "{}", cols[0][k]);
         let (_, lec) = sample(&[c], Convention::Lecture, 45.0, 181);
-        assert!((lec[0][k] - 1.0).abs() < 1e-6);
+        // f32 vectors: V·R = 1 − O(1e-7), and the 32nd power makes that ~1e-5.
+        assert!((lec[0][k] - 1.0).abs() < 1e-4, "{}", lec[0][k]);
         let best = (0..angles.len()).max_by(|&a, &b| cols[0][a].total_cmp(&cols[0][b])).unwrap();
         assert_eq!(best, k);
     }

@@ -87,6 +87,8 @@ pub struct Layout {
     pub cell_w: u32,
     pub cell_h: u32,
     pub title_y: u32,
+    /// Glyph scale of the column labels: 2, or 1 where a label would be wider than its cell.
+    pub col_scale: u32,
 }
 
 impl Layout {
@@ -102,7 +104,18 @@ impl Layout {
         let grid_w = nc * cell_w + (nc - 1) * PAD;
         let title_w = font::text_size(&title(cols, rows), SCALE).0 + 2 * PAD;
         let width = (row_label_w + grid_w + PAD).max(title_w);
-        Layout { width, height: y0 + nr * cell_h + (nr - 1) * PAD + PAD, x0: row_label_w, y0, cell_w, cell_h, title_y }
+        let widest = (0..cols.values.len()).map(|i| font::text_size(&cols.label(i), SCALE).0).max().unwrap_or(0);
+        let col_scale = if widest <= cell_w { SCALE } else { 1 };
+        Layout {
+            width,
+            height: y0 + nr * cell_h + (nr - 1) * PAD + PAD,
+            x0: row_label_w,
+            y0,
+            cell_w,
+            cell_h,
+            title_y,
+            col_scale,
+        }
     }
     pub fn cell(&self, c: u32, r: u32) -> (u32, u32) {
         (self.x0 + c * (self.cell_w + PAD), self.y0 + r * (self.cell_h + PAD))
@@ -110,8 +123,8 @@ impl Layout {
     /// Top-left corner of the label above column c.
     pub fn col_label(&self, cols: &Vary, c: usize) -> (i32, i32) {
         let (x, _) = self.cell(c as u32, 0);
-        let tw = font::text_size(&cols.label(c), SCALE).0;
-        ((x + self.cell_w / 2) as i32 - tw as i32 / 2, (self.y0 - PAD - font::CELL * SCALE) as i32)
+        let (tw, th) = font::text_size(&cols.label(c), self.col_scale);
+        ((x + self.cell_w / 2) as i32 - tw as i32 / 2, (self.y0 - PAD - th) as i32)
     }
     /// Top-left corner of the label left of row r.
     pub fn row_label(&self, r: usize) -> (i32, i32) {
@@ -153,7 +166,7 @@ pub fn compose(cols: &Vary, rows: Option<&Vary>, cell_w: u32, cell_h: u32, cells
     );
     for c in 0..nc {
         let (x, y) = lay.col_label(cols, c);
-        font::draw_text(&mut buf, lay.width, lay.height, x, y, &cols.label(c), SCALE, black);
+        font::draw_text(&mut buf, lay.width, lay.height, x, y, &cols.label(c), lay.col_scale, black);
     }
     if let Some(rows) = rows {
         for r in 0..rows.values.len() {
@@ -266,6 +279,9 @@ mod tests {
         assert_eq!(lay.width, (lay.x0 + 4 * cw + 3 * PAD + PAD).max(font::text_size(&title(&c, Some(&r)), 2).0 + 16));
         assert_eq!(lay.height, 56 + 2 * ch + PAD + PAD);
         assert_eq!(buf.len(), (lay.width * lay.height * 3) as usize);
+        // "shininess = 256" is 240 px at scale 2: wider than a 40 px cell, so scale 1.
+        assert_eq!(lay.col_scale, 1);
+        assert_eq!(Layout::new(&c, Some(&r), 256, 30).col_scale, 2);
         let px = |x: u32, y: u32| buf[((y * lay.width + x) * 3) as usize];
         // Cell (3, 1) holds its image; the gap between cells is white.
         let (x, y) = lay.cell(3, 1);
@@ -277,10 +293,10 @@ mod tests {
         };
         for k in 0..4 {
             let (lx, ly) = lay.col_label(&c, k);
-            assert!(inked(lx, ly, font::text_size(&c.label(k), 2).0), "column label {k}");
+            assert!(inked(lx, ly, font::text_size(&c.label(k), 1).0), "column label {k}");
         }
         let (lx, _) = lay.col_label(&c, 2);
-        let centre = lx + font::text_size(&c.label(2), 2).0 as i32 / 2;
+        let centre = lx + font::text_size(&c.label(2), 1).0 as i32 / 2;
         assert!((centre - (lay.cell(2, 0).0 + cw / 2) as i32).abs() <= 1);
         for k in 0..2 {
             let (lx, ly) = lay.row_label(k);

@@ -396,6 +396,16 @@ mod tests {
     }
 
     #[test]
+    fn exponent_from_phong_converts_shininess_with_the_fit() {
+        let base = "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n[[material]]\nname = \"m\"\nshininess = 32\nexponent_from = \"phong\"\n";
+        let s = load_str(&format!("{base}model = \"blinn-phong\"\n"), "t.toml", Format::Toml, None).unwrap();
+        let want = crate::fit::fit(32.0, 0.0).unwrap().blinn as f32;
+        assert_eq!(s.materials[0].shininess, want);
+        let e = load_str(&format!("{base}model = \"phong\"\n"), "t.toml", Format::Toml, None).unwrap_err().to_string();
+        assert!(e.contains("t.toml:8: material[0].exponent_from: applies only to model = \"blinn-phong\""), "{e}");
+    }
+
+    #[test]
     fn transforms_apply_scale_then_rotations_xyz_then_translation() {
         let s = load_str(
             "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n[[material]]\nname = \"m\"\n[[object]]\ntype = \"sphere\"\ncenter = [1, 0, 0]\nradius = 1\nscale = 2\nrotate = [0, 90, 0]\ntranslate = [0, 1, 0]\nmaterial = \"m\"\n",
