@@ -84,9 +84,9 @@ pub fn heatmap(err: &[f32], w: u32, h: u32, top: f64) -> (u32, u32, Vec<u8>) {
         }
     };
     let black = [0, 0, 0];
-    font::draw_text(&mut buf, ow, oh, lx, 0, &label(top), 1, black);
-    font::draw_text(&mut buf, ow, oh, lx, (bar_h / 2) as i32 - 4, &label(top / 2.0), 1, black);
-    font::draw_text(&mut buf, ow, oh, lx, bar_h as i32 - 8, "0", 1, black);
+    font::draw_text(&mut buf, (ow, oh), (lx, 0), &label(top), 1, black);
+    font::draw_text(&mut buf, (ow, oh), (lx, (bar_h / 2) as i32 - 4), &label(top / 2.0), 1, black);
+    font::draw_text(&mut buf, (ow, oh), (lx, bar_h as i32 - 8), "0", 1, black);
     (ow, oh, buf)
 }
 
@@ -122,7 +122,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         eprintln!("wrote {} (scale 0 … {top:.4e})", p.display());
     }
     if let Some(x) = a.max_rmse {
-        if !(m.rmse <= x) {
+        if m.rmse > x || m.rmse.is_nan() {
             eprintln!("FAIL: RMSE {:.6e} > --max-rmse {x}", m.rmse);
             std::process::exit(1);
         }

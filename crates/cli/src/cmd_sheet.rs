@@ -156,22 +156,20 @@ pub fn compose(cols: &Vary, rows: Option<&Vary>, cell_w: u32, cell_h: u32, cells
     let black = [0, 0, 0];
     font::draw_text(
         &mut buf,
-        lay.width,
-        lay.height,
-        PAD as i32,
-        lay.title_y as i32,
+        (lay.width, lay.height),
+        (PAD as i32, lay.title_y as i32),
         &title(cols, rows),
         SCALE,
         [90, 90, 90],
     );
     for c in 0..nc {
         let (x, y) = lay.col_label(cols, c);
-        font::draw_text(&mut buf, lay.width, lay.height, x, y, &cols.label(c), lay.col_scale, black);
+        font::draw_text(&mut buf, (lay.width, lay.height), (x, y), &cols.label(c), lay.col_scale, black);
     }
     if let Some(rows) = rows {
         for r in 0..rows.values.len() {
             let (x, y) = lay.row_label(r);
-            font::draw_text(&mut buf, lay.width, lay.height, x, y, &rows.label(r), SCALE, black);
+            font::draw_text(&mut buf, (lay.width, lay.height), (x, y), &rows.label(r), SCALE, black);
         }
     }
     (lay, buf)

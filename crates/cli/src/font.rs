@@ -26,8 +26,8 @@ pub fn text_size(text: &str, scale: u32) -> (u32, u32) {
     (text.chars().count() as u32 * CELL * scale, CELL * scale)
 }
 
-/// Draws `text` with its top-left corner at (x, y) into an RGB8 buffer of width `w`, clipped.
-pub fn draw_text(buf: &mut [u8], w: u32, h: u32, x: i32, y: i32, text: &str, scale: u32, rgb: [u8; 3]) {
+/// Draws `text` with its top-left corner at (x, y) into an RGB8 buffer of size (w, h), clipped.
+pub fn draw_text(buf: &mut [u8], (w, h): (u32, u32), (x, y): (i32, i32), text: &str, scale: u32, rgb: [u8; 3]) {
     for_each_pixel(text, scale, |dx, dy| {
         let (px, py) = (x + dx, y + dy);
         if px >= 0 && py >= 0 && (px as u32) < w && (py as u32) < h {
@@ -169,7 +169,7 @@ mod tests {
         assert_eq!(text_size("n = 32", 2), (96, 16));
         let (w, h) = (40u32, 10u32);
         let mut buf = vec![0u8; (w * h * 3) as usize];
-        draw_text(&mut buf, w, h, 0, 0, "θ°", 1, [255, 255, 255]);
+        draw_text(&mut buf, (w, h), (0, 0), "θ°", 1, [255, 255, 255]);
         let ink = buf.chunks(3).filter(|p| p[0] == 255).count();
         assert!(ink > 10, "{ink} pixels lit");
         // Nothing beyond the two glyph cells.

@@ -105,7 +105,7 @@ pub fn residual(n_p: f64, n_b: f64, incidence_deg: f64) -> f64 {
 
 /// Fits n_b for Phong exponent `n_p` ≥ 0 and view incidence `incidence_deg` ∈ [0, 90).
 pub fn fit(n_p: f64, incidence_deg: f64) -> Result<Fit, String> {
-    if !(n_p.is_finite() && n_p >= 0.0 && n_p <= 1e5) {
+    if !(n_p.is_finite() && (0.0..=1e5).contains(&n_p)) {
         return Err(format!("the Phong exponent must be in 0 ..= 100000, got {n_p}"));
     }
     if !(incidence_deg.is_finite() && (0.0..90.0).contains(&incidence_deg)) {
