@@ -1,6 +1,10 @@
 //! illum-core: the scene model and loading, the camera, materials and BRDFs (`shading`),
 //! lights (`light`), tone mapping and image I/O. No GPU and no threads.
 
+// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN, which is how
+// user input and degenerate geometry are rejected.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod ambient;
 pub mod camera;
 pub mod compare;
