@@ -232,6 +232,16 @@ mod tests {
         }
     }
 
+    /// The ```toml example of docs/study-tools.md loads, and its comment's n_b is the fit's.
+    #[test]
+    fn study_tools_doc_example_converts_as_it_says() {
+        let doc = include_str!("../../../docs/study-tools.md");
+        let block = doc.split("```toml\n").nth(1).and_then(|b| b.split("```").next()).unwrap();
+        let s = crate::scene::load_str(block, "docs/study-tools.md", crate::scene::Format::Toml, None).unwrap();
+        // The doc prints n_b to 2 decimals.
+        assert!((s.materials[0].shininess - 130.44).abs() < 0.006, "{}", s.materials[0].shininess);
+    }
+
     #[test]
     fn zero_exponent_lobes_are_identical() {
         // n = 0: both normalised lobes are the constant 1/π, whatever n_b → 0 gives.
