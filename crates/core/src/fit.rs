@@ -44,7 +44,7 @@ pub struct Fit {
 }
 
 const RINGS: usize = 400; // α cells; the lobes span ≥ ~40 cells at every exponent
-const SPOKES: usize = 160; // φ cells
+const SPOKES: usize = 80; // φ cells over [0, π]
 const LOBE_EPS: f64 = 1e-9; // cos^n α below this carries no weight (squared: 1e-18)
 
 /// α at which cos^n α falls to LOBE_EPS (π for n < 1, where the lobe is wide).
@@ -66,10 +66,11 @@ pub fn error_integrals(n_p: f64, n_b: f64, theta_v: f64) -> (f64, f64) {
     let v = view_at(theta_v);
     let axis = reflect(v, n);
     let alpha_max = (1.2 * lobe_angle(n_p).max(2.0 * lobe_angle(n_b))).min(PI);
-    let a = if axis.x.abs() < 0.9 { Vec3::X } else { Vec3::Y };
-    let t = a.cross(axis).normalize();
-    let b = axis.cross(t);
-    let (da, dp) = (alpha_max / RINGS as f64, 2.0 * PI / SPOKES as f64);
+    // R_v lies in the plane of incidence (x–z), so b = +y is perpendicular to it and the
+    // integrand is even in φ (the mirror y → −y): φ runs over [0, π] only, counted twice.
+    let b = Vec3::Y;
+    let t = b.cross(axis).normalize();
+    let (da, dp) = (alpha_max / RINGS as f64, PI / SPOKES as f64);
     let (mut err, mut norm) = (0.0, 0.0);
     for i in 0..RINGS {
         let al = (i as f64 + 0.5) * da;
@@ -90,7 +91,7 @@ pub fn error_integrals(n_p: f64, n_b: f64, theta_v: f64) -> (f64, f64) {
         err += ring_e * sa;
         norm += ring_n * sa;
     }
-    (err * da * dp, norm * da * dp)
+    (2.0 * err * da * dp, 2.0 * norm * da * dp)
 }
 
 /// r(n_b) = sqrt(E(n_b) / ∫ f_P² cos θ_l dω), dimensionless.
