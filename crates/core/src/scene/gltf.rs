@@ -231,22 +231,18 @@ impl Reader<'_> {
                 self.warnings.push(format!("{}: node {nname}: a primitive without POSITION is skipped", self.name));
                 continue;
             };
-            let base = out.positions.len() as u32;
             let pos: Vec<Vec3> = pos.map(|p| world.transform_point3(Vec3::from(p))).collect();
-            if pos.iter().any(|p| !p.is_finite()) {
-                return Err(format!("{}: node {nname}: a vertex with a NaN or infinite coordinate", self.name));
-            }
             let nv = pos.len();
-            out.positions.extend(pos);
-            match reader.read_normals() {
+            let normals: Vec<Vec3> = match reader.read_normals() {
                 Some(ns) => {
-                    let before = out.normals.len();
-                    out.normals.extend(ns.map(|n| (normal_m * Vec3::from(n)).try_normalize().unwrap_or(Vec3::ZERO)));
-                    out.normals.resize(before + nv, Vec3::ZERO);
+                    let mut v: Vec<Vec3> =
+                        ns.map(|n| (normal_m * Vec3::from(n)).try_normalize().unwrap_or(Vec3::ZERO)).collect();
+                    v.resize(nv, Vec3::ZERO);
+                    v
                 }
                 // No normals: the spec asks for flat shading, which ZERO (geometric normal) gives.
-                None => out.normals.extend(std::iter::repeat_n(Vec3::ZERO, nv)),
-            }
+                None => vec![Vec3::ZERO; nv],
+            };
             let idx: Vec<u32> = match reader.read_indices() {
                 Some(i) => i.into_u32().collect(),
                 None => (0..nv as u32).collect(),
@@ -268,9 +264,30 @@ impl Reader<'_> {
                         .collect(),
                     _ => (1..idx.len().saturating_sub(1)).map(|k| [idx[0], idx[k], idx[k + 1]]).collect(),
                 };
+            // Only the vertices the triangles use are kept: primitives may share one large
+            // accessor, and unused vertices would distort the bounds (and the framing camera).
+            let mut remap = vec![u32::MAX; nv];
+            let base = out.positions.len() as u32;
+            let tris: Vec<[u32; 3]> = tris
+                .into_iter()
+                .map(|t| {
+                    t.map(|i| {
+                        let r = &mut remap[i as usize];
+                        if *r == u32::MAX {
+                            *r = out.positions.len() as u32 - base;
+                            out.positions.push(pos[i as usize]);
+                            out.normals.push(normals[i as usize]);
+                        }
+                        base + *r
+                    })
+                })
+                .collect();
+            if out.positions[base as usize..].iter().any(|p| !p.is_finite()) {
+                return Err(format!("{}: node {nname}: a vertex with a NaN or infinite coordinate", self.name));
+            }
             let mat = self.material(prim.material(), materials);
             for t in tris {
-                out.triangles.push(t.map(|i| base + i));
+                out.triangles.push(t);
                 out.materials.push(mat);
             }
         }
