@@ -718,6 +718,25 @@ mod tests {
         std::fs::remove_dir_all(&d).unwrap();
     }
 
+    /// scenes/boxes.glb (the example of docs/gltf.md): a floor and two boxes under a rotated
+    /// parent, sharing one vertex accessor, a camera, a spot and a point light.
+    #[test]
+    fn the_example_glb_loads_with_its_camera_lights_and_materials() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/boxes.glb");
+        let s = load_scene(&p).unwrap();
+        assert_eq!(s.triangle_count(), 2 * 12 + 2);
+        assert_eq!(s.materials.len(), 3);
+        assert_eq!(s.lights.iter().map(|l| l.type_name()).collect::<Vec<_>>(), ["spot", "point"]);
+        assert!((s.camera.fov_deg - 0.7f32.to_degrees()).abs() < 1e-4);
+        assert_eq!((s.render.width, s.render.height), (960, 640));
+        // Only used vertices are kept: the bounds are the floor's 8 × 8 and the boxes' height.
+        let (lo, hi) = s.finite_bounds().unwrap();
+        assert!(
+            (lo - Vec3::new(-4.0, 0.0, -4.0)).length() < 1e-5 && (hi.x - 4.0).abs() < 1e-5 && hi.y < 1.5,
+            "{lo} {hi}"
+        );
+    }
+
     #[test]
     fn a_broken_file_is_an_error_not_a_panic() {
         let d = tmp("bad");
