@@ -19,14 +19,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let r = &s.render;
     println!(
         "  render:    {}×{}, {} spp, engine {}, convention {}, max_depth {}, tonemap {}, exposure {:+} EV",
-        r.width,
-        r.height,
-        r.samples,
-        r.engine.name(),
-        r.convention.name(),
-        r.max_depth,
-        r.tonemap.name(),
-        r.exposure
+        r.width, r.height, r.samples, r.engine.name(), r.convention.name(), r.max_depth, r.tonemap.name(), r.exposure
     );
     println!(
         "  objects:   {} ({} spheres, {} planes, {} quads, {} meshes), {} triangles",
@@ -39,13 +32,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     );
     println!("  materials: {}", s.materials.len());
     let lc = |t: &str| s.lights.iter().filter(|l| l.type_name() == t).count();
-    println!(
-        "  lights:    {} ({} point, {} spot, {} directional)",
-        s.lights.len(),
-        lc("point"),
-        lc("spot"),
-        lc("directional")
-    );
+    println!("  lights:    {} ({} point, {} spot, {} directional)", s.lights.len(), lc("point"), lc("spot"), lc("directional"));
     match s.ambient.irradiance {
         AmbientIrradiance::Value(e) => println!("  ambient:   E_a = {e} W/m²"),
         AmbientIrradiance::Auto => {

@@ -12,9 +12,7 @@ use illum_core::tonemap::Tonemap;
 use illum_cpu::{RenderOptions, World};
 
 #[derive(clap::Args)]
-#[command(
-    after_help = "Flags override the scene file's [render] table.\n\nExamples:\n  illum render                                  # built-in `spheres` demo → illum.png\n  illum render scene.toml -o out.exr            # linear radiance (W/(m²·sr)), unscaled\n  illum render scene.toml -o out.png --samples 16 --width 1920 --height 1080\n  illum render scene.toml --convention lecture --exposure -1 --tonemap aces\n  illum render scene.toml --set materials.0.shininess=64 --set lights.0.power=20\n  illum render model.glb -o model.png           # a glTF 2.0 file as a whole scene (docs/gltf.md)"
-)]
+#[command(after_help = "Flags override the scene file's [render] table.\n\nExamples:\n  illum render                                  # built-in `spheres` demo → illum.png\n  illum render scene.toml -o out.exr            # linear radiance (W/(m²·sr)), unscaled\n  illum render scene.toml -o out.png --samples 16 --width 1920 --height 1080\n  illum render scene.toml --convention lecture --exposure -1 --tonemap aces\n  illum render scene.toml --set materials.0.shininess=64 --set lights.0.power=20\n  illum render model.glb -o model.png           # a glTF 2.0 file as a whole scene (docs/gltf.md)")]
 pub struct Args {
     /// Scene file (.toml or .json), or a .gltf/.glb model rendered as a whole scene; absent: the built-in `spheres` demo
     scene: Option<PathBuf>,
@@ -69,15 +67,12 @@ fn apply_overrides(s: &mut Scene, a: &Args) -> anyhow::Result<()> {
     if let Some(e) = &a.engine {
         r.engine = match Engine::parse(e) {
             Some(Engine::Trace) => Engine::Trace,
-            Some(other) => {
-                bail!("--engine {}: not available in this version of illum (available: trace)", other.name())
-            }
+            Some(other) => bail!("--engine {}: not available in this version of illum (available: trace)", other.name()),
             None => bail!("--engine {e}: unknown engine (available: trace)"),
         };
     }
     if let Some(c) = &a.convention {
-        r.convention =
-            Convention::parse(c).with_context(|| format!("--convention {c}: must be physical or lecture"))?;
+        r.convention = Convention::parse(c).with_context(|| format!("--convention {c}: must be physical or lecture"))?;
     }
     if let Some(x) = a.exposure {
         if !x.is_finite() || x.abs() > 64.0 {
@@ -107,11 +102,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let bar = (std::io::stderr().is_terminal() && work >= 2_000_000).then(|| {
         let b = indicatif::ProgressBar::new(r.width as u64 * r.height as u64);
         b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} rendering [{bar:40}] {percent:>3}%  {elapsed} (eta {eta})",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
+            indicatif::ProgressStyle::with_template("{spinner} rendering [{bar:40}] {percent:>3}%  {elapsed} (eta {eta})")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
         );
         b
     });

@@ -107,8 +107,7 @@ fn render_writes_png_and_exr_and_prints_one_summary_line() {
     let dir = tmpdir("render");
     std::fs::write(dir.join("s.toml"), BASE).unwrap();
     for out_name in ["a.png", "a.exr"] {
-        let out =
-            illum(&["render", "s.toml", "-o", out_name, "--width", "40", "--samples", "2", "--threads", "1"], &dir);
+        let out = illum(&["render", "s.toml", "-o", out_name, "--width", "40", "--samples", "2", "--threads", "1"], &dir);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "{err}");
         assert_eq!(err.lines().count(), 1, "{err}");

@@ -64,8 +64,7 @@ fn temp_beside(path: &Path) -> PathBuf {
 /// Writes `write(tmp)` to a temporary file beside `path`, then renames it over `path`.
 pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
     let tmp = temp_beside(path);
-    let r = write(&tmp)
-        .and_then(|_| std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot write: {e}", path.display())));
+    let r = write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot write: {e}", path.display())));
     if r.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
@@ -78,15 +77,8 @@ pub fn save(img: &Image, path: &Path, exposure: f32, tonemap: Tonemap) -> Result
     write_atomically(path, |tmp| match kind {
         FileKind::Png => {
             let bytes = img.to_srgb8(exposure, tonemap);
-            ::image::save_buffer_with_format(
-                tmp,
-                &bytes,
-                img.width,
-                img.height,
-                ::image::ExtendedColorType::Rgb8,
-                ::image::ImageFormat::Png,
-            )
-            .map_err(|e| format!("{}: cannot write PNG: {e}", path.display()))
+            ::image::save_buffer_with_format(tmp, &bytes, img.width, img.height, ::image::ExtendedColorType::Rgb8, ::image::ImageFormat::Png)
+                .map_err(|e| format!("{}: cannot write PNG: {e}", path.display()))
         }
         FileKind::Exr => {
             let w = img.width as usize;
@@ -121,25 +113,14 @@ pub fn load(path: &Path) -> Result<Image, String> {
         FileKind::Png => {
             let img = ::image::open(path).map_err(|e| format!("{}: cannot read PNG: {e}", path.display()))?.to_rgb8();
             let (w, h) = img.dimensions();
-            let pixels = img
-                .pixels()
-                .map(|p| {
-                    Vec3::new(
-                        srgb_decode(p[0] as f32 / 255.0),
-                        srgb_decode(p[1] as f32 / 255.0),
-                        srgb_decode(p[2] as f32 / 255.0),
-                    )
-                })
-                .collect();
+            let pixels = img.pixels().map(|p| Vec3::new(srgb_decode(p[0] as f32 / 255.0), srgb_decode(p[1] as f32 / 255.0), srgb_decode(p[2] as f32 / 255.0))).collect();
             Ok(Image { width: w, height: h, pixels })
         }
         FileKind::Exr => {
             let img = exr::prelude::read_first_rgba_layer_from_file(
                 path,
                 |res, _| Image::new(res.width() as u32, res.height() as u32),
-                |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-                    img.set(pos.x() as u32, pos.y() as u32, Vec3::new(r, g, b))
-                },
+                |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| img.set(pos.x() as u32, pos.y() as u32, Vec3::new(r, g, b)),
             )
             .map_err(|e| format!("{}: cannot read EXR: {e}", path.display()))?;
             Ok(img.layer_data.channel_data.pixels)
@@ -160,11 +141,7 @@ mod tests {
         let p = dir.join("a.exr");
         save(&img, &p, 3.0, Tonemap::Aces).unwrap();
         assert_eq!(load(&p).unwrap(), img);
-        let leftovers: Vec<_> = std::fs::read_dir(&dir)
-            .unwrap()
-            .filter_map(|e| e.ok())
-            .filter(|e| e.file_name().to_string_lossy().contains("illum-tmp"))
-            .collect();
+        let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().contains("illum-tmp")).collect();
         assert!(leftovers.is_empty());
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -66,29 +66,18 @@ pub fn render(scene: &Scene, world: &World, opts: &RenderOptions) -> Result<Rend
             let tracer = Tracer::new(scene, world);
             render_with(scene, &tracer, opts)
         }
-        e => Err(RenderError::Unsupported(format!(
-            "engine \"{}\" is not available on the CPU in this version",
-            e.name()
-        ))),
+        e => Err(RenderError::Unsupported(format!("engine \"{}\" is not available on the CPU in this version", e.name()))),
     }
 }
 
 /// The frame loop over any integrator.
-pub fn render_with(
-    scene: &Scene,
-    integrator: &dyn Integrator,
-    opts: &RenderOptions,
-) -> Result<RenderOutput, RenderError> {
+pub fn render_with(scene: &Scene, integrator: &dyn Integrator, opts: &RenderOptions) -> Result<RenderOutput, RenderError> {
     let start = Instant::now();
     let (w, h) = (scene.render.width, scene.render.height);
     let frame = scene.camera.frame(w, h);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads)
-        .build()
-        .map_err(|e| RenderError::Threads(e.to_string()))?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build().map_err(|e| RenderError::Threads(e.to_string()))?;
     let threads = pool.current_num_threads();
-    let tiles: Vec<(u32, u32)> =
-        (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
+    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
     let done = AtomicU64::new(0);
     let total = w as u64 * h as u64;
     let rays = AtomicU64::new(0);
@@ -127,14 +116,7 @@ pub fn render_with(
     Ok(RenderOutput { image, rays: rays.into_inner(), seconds: start.elapsed().as_secs_f64(), threads })
 }
 
-fn render_tile(
-    scene: &Scene,
-    frame: &CameraFrame,
-    integrator: &dyn Integrator,
-    tx: u32,
-    ty: u32,
-    rays: &mut u64,
-) -> Vec<Vec3> {
+fn render_tile(scene: &Scene, frame: &CameraFrame, integrator: &dyn Integrator, tx: u32, ty: u32, rays: &mut u64) -> Vec<Vec3> {
     let (w, h) = (scene.render.width, scene.render.height);
     let (x0, y0) = (tx * TILE, ty * TILE);
     let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));

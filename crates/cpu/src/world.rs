@@ -80,9 +80,7 @@ impl World {
         for o in &scene.objects {
             let sign = if o.flip { -1.0 } else { 1.0 };
             match &o.shape {
-                Shape::Sphere { center, radius } => {
-                    spheres.push(Sphere { center: *center, radius: *radius, material: o.material, sign })
-                }
+                Shape::Sphere { center, radius } => spheres.push(Sphere { center: *center, radius: *radius, material: o.material, sign }),
                 Shape::Quad { corner, edge1, edge2 } => {
                     let n = edge1.cross(*edge2);
                     quads.push(Quad {
@@ -94,9 +92,7 @@ impl World {
                         material: o.material,
                     })
                 }
-                Shape::Plane { point, normal } => {
-                    planes.push(Plane { point: *point, normal: *normal * sign, material: o.material })
-                }
+                Shape::Plane { point, normal } => planes.push(Plane { point: *point, normal: *normal * sign, material: o.material }),
                 Shape::Mesh(m) => {
                     for (i, t) in m.triangles.iter().enumerate() {
                         tris.push(m.triangle(i));
@@ -140,13 +136,7 @@ impl World {
             let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * s.sign;
             let w = 1.0 - h.u - h.v;
             let ns = (s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v).normalize_or_zero();
-            let ns = if ns == Vec3::ZERO {
-                ng
-            } else if ns.dot(ng) < 0.0 {
-                -ns
-            } else {
-                ns
-            };
+            let ns = if ns == Vec3::ZERO { ng } else if ns.dot(ng) < 0.0 { -ns } else { ns };
             let p = v[0] * w + v[1] * h.u + v[2] * h.v;
             hit = Some(Hit { t: h.t, p, ng, ns, material: s.material });
         }

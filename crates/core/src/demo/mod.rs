@@ -5,16 +5,8 @@ use crate::scene::{load_str, Format, Scene, SceneError};
 
 /// (name, description, TOML source).
 pub const DEMOS: [(&str, &str, &str); 3] = [
-    (
-        "spheres",
-        "Lambert, Phong and Blinn-Phong side by side (n and 4n), a mirror; point, spot and directional light",
-        include_str!("spheres.toml"),
-    ),
-    (
-        "lecture",
-        "the first slide's figure: one Lambertian sphere on a plane, one point light",
-        include_str!("lecture.toml"),
-    ),
+    ("spheres", "Lambert, Phong and Blinn-Phong side by side (n and 4n), a mirror; point, spot and directional light", include_str!("spheres.toml")),
+    ("lecture", "the first slide's figure: one Lambertian sphere on a plane, one point light", include_str!("lecture.toml")),
     ("cornell", "a closed Cornell box of quads with a point light under the ceiling", include_str!("cornell.toml")),
 ];
 
@@ -31,12 +23,7 @@ pub fn names() -> impl Iterator<Item = &'static str> {
 pub fn load(name: &str) -> Result<Scene, SceneError> {
     let Some(text) = source(name) else {
         let list: Vec<_> = names().collect();
-        return Err(SceneError {
-            file: format!("<demo:{name}>"),
-            line: None,
-            key: String::new(),
-            message: format!("no built-in scene named \"{name}\" (available: {})", list.join(", ")),
-        });
+        return Err(SceneError { file: format!("<demo:{name}>"), line: None, key: String::new(), message: format!("no built-in scene named \"{name}\" (available: {})", list.join(", ")) });
     };
     load_str(text, &format!("<demo:{name}>"), Format::Toml, None)
 }
