@@ -1,6 +1,7 @@
-//! `illum`: the command-line front end. Subcommands: render, check, demo, and the study tools
-//! lobe, fit, compare, sheet.
+//! `illum`: the command-line front end. Subcommands: render, check, demo, bench, and the study
+//! tools lobe, fit, compare, sheet.
 
+mod cmd_bench;
 mod cmd_check;
 mod cmd_compare;
 mod cmd_demo;
@@ -37,6 +38,8 @@ enum Command {
     Check(cmd_check::Args),
     /// List the built-in scenes, or write one out as a TOML file to edit
     Demo(cmd_demo::Args),
+    /// Benchmark BVH build and ray throughput (primary, shadow, AO) against obvhs
+    Bench(cmd_bench::Args),
     /// Plot BRDF lobes in the plane of incidence (polar plot, .png or .svg; --csv for the values)
     Lobe(cmd_lobe::Args),
     /// Fit the Blinn-Phong exponent that best matches a Phong lobe (least squares, cos-weighted)
@@ -53,6 +56,7 @@ fn main() {
         Command::Render(a) => cmd_render::run(a),
         Command::Check(a) => cmd_check::run(a),
         Command::Demo(a) => cmd_demo::run(a),
+        Command::Bench(a) => cmd_bench::run(a),
         Command::Lobe(a) => cmd_lobe::run(a),
         Command::Fit(a) => cmd_fit::run(a),
         Command::Compare(a) => cmd_compare::run(a),
@@ -65,8 +69,13 @@ fn main() {
 }
 
 /// Loads SCENE (a scene file, or a .gltf/.glb as a whole scene), or the built-in `spheres`
-/// demo when SCENE is absent, with the `--set` overrides applied to the document.
-pub fn load_scene(
+/// demo when SCENE is absent.
+pub fn load_scene(path: Option<&std::path::Path>) -> anyhow::Result<illum_core::Scene> {
+    load_scene_with(path, &[])
+}
+
+/// As [`load_scene`], with the `--set` overrides applied to the scene document.
+pub fn load_scene_with(
     path: Option<&std::path::Path>,
     sets: &[illum_core::scene::set::Assignment],
 ) -> anyhow::Result<illum_core::Scene> {

@@ -2,6 +2,9 @@
 //! (`trace`: direct light + shadows + mirror recursion + AO).
 
 pub mod accel;
+pub mod bench;
+#[cfg(feature = "embree-baseline")]
+pub mod bench_embree;
 pub mod render;
 pub mod sampling;
 pub mod trace;

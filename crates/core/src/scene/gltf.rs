@@ -463,9 +463,30 @@ pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
     }
     let mut objects = Vec::new();
     if !c.mesh.triangles.is_empty() {
-        objects.push(Object { shape: Shape::Mesh(std::sync::Arc::new(c.mesh)), material: 0, flip: false });
+        let mut mesh = c.mesh;
+        // Saved as a scene file, the model is a mesh object that reloads the same file.
+        mesh.source = Some(super::MeshSource {
+            file: path.display().to_string(),
+            smooth: true,
+            translate: Vec3::ZERO,
+            rotate: Vec3::ZERO,
+            scale: Vec3::ONE,
+            material: None,
+        });
+        objects.push(Object { shape: Shape::Mesh(std::sync::Arc::new(mesh)), material: 0, flip: false });
     }
-    Ok(Scene { render, camera, ambient, materials, objects, lights, source: Some(path.to_path_buf()), warnings })
+    // Every material comes from the file (none is a scene file's [[material]]).
+    Ok(Scene {
+        render,
+        camera,
+        ambient,
+        materials,
+        declared_materials: 0,
+        objects,
+        lights,
+        source: Some(path.to_path_buf()),
+        warnings,
+    })
 }
 
 #[cfg(test)]

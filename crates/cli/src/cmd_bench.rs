@@ -1,0 +1,102 @@
+//! `illum bench`: BVH build and ray-throughput benchmark, with the obvhs baseline measured on
+//! the same triangles and rays in the same process.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use illum_cpu::bench::{self, BenchOptions};
+
+#[derive(clap::Args)]
+#[command(after_help = "Rays per second are measured over whole frames of the scene's own rays: one primary ray per \
+pixel centre, one shadow ray per primary hit and light facing it, 16 cosine-distributed AO rays per primary hit \
+(length ambient.occlusion_distance, or 1 when unlimited). Each figure is the median of --runs timed runs after a \
+warm-up. obvhs (CWBVH) traces the same rays as a baseline; the ratio illum/obvhs is printed.\n\nExamples:\n  \
+illum bench                          # scenes/bench-bunny.toml, all cores\n  illum bench --threads 1 --json\n  \
+illum bench --scene scenes/bench-sponza.toml")]
+pub struct Args {
+    /// Scene to measure (default: scenes/bench-bunny.toml)
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Worker threads; 0 or absent = all cores
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Timed runs per figure (the median is reported; at least 5)
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    /// Skip the obvhs baseline
+    #[arg(long)]
+    no_baseline: bool,
+    /// Measure a procedurally displaced sphere of about this many triangles instead of a scene
+    /// file (e.g. 1000000)
+    #[arg(long, conflicts_with = "scene")]
+    procedural: Option<usize>,
+    /// Print one JSON object instead of a table
+    #[arg(long)]
+    json: bool,
+}
+
+fn default_scene() -> PathBuf {
+    let here = PathBuf::from("scenes/bench-bunny.toml");
+    if here.is_file() {
+        return here;
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes/bench-bunny.toml")
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let (path, scene) = match a.procedural {
+        Some(n) => (PathBuf::from(format!("<displaced sphere, {n} triangles>")), bench::displaced_sphere_scene(n)),
+        None => {
+            let path = a.scene.clone().unwrap_or_else(default_scene);
+            let scene = crate::load_scene(Some(&path)).with_context(|| format!("loading benchmark scene {}", path.display()))?;
+            (path, scene)
+        }
+    };
+    let opts = BenchOptions { threads: a.threads, runs: a.runs, ao_rays: 16, baseline: !a.no_baseline };
+    let r = bench::run(&scene, &opts).map_err(anyhow::Error::msg)?;
+    if a.json {
+        let mut s = format!(
+            "{{\"scene\": {:?}, \"triangles\": {}, \"build_s\": {:.6}, \"bvh_bytes_per_tri\": {:.2}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}, \"render_s\": {:.6}, \"threads\": {}",
+            path.display().to_string(),
+            r.triangles,
+            r.illum.build_s,
+            r.bvh_bytes_per_tri,
+            r.illum.primary_mrays,
+            r.illum.shadow_mrays,
+            r.illum.ao_mrays,
+            r.render_s,
+            r.threads
+        );
+        for (name, b) in [("obvhs", r.obvhs), ("embree", r.embree)] {
+            if let Some(o) = b {
+                s += &format!(
+                    ", \"{name}\": {{\"build_s\": {:.6}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}}}",
+                    o.build_s, o.primary_mrays, o.shadow_mrays, o.ao_mrays
+                );
+            }
+        }
+        println!("{s}}}");
+        return Ok(());
+    }
+    println!("{}: {} triangles, {} threads", path.display(), r.triangles, r.threads);
+    println!("  BVH: {:.2} bytes/triangle, SAH cost {:.2}", r.bvh_bytes_per_tri, r.sah_cost);
+    println!("  rays per frame: {} primary, {} shadow, {} AO", r.rays.0, r.rays.1, r.rays.2);
+    let cell = |x: Option<f64>| x.map(|x| format!("{x:>10.3}")).unwrap_or_else(|| format!("{:>10}", "—"));
+    let ratio = |a: f64, b: Option<f64>| b.map(|b| format!("{:>8.2}", a / b)).unwrap_or_else(|| format!("{:>8}", "—"));
+    println!("  {:<16} {:>10} {:>10} {:>8} {:>10} {:>8}", "", "illum", "obvhs", "ratio", "embree", "ratio");
+    let row = |name: &str, f: fn(&illum_cpu::bench::Throughput) -> f64| {
+        let a = f(&r.illum);
+        let (o, e) = (r.obvhs.as_ref().map(f), r.embree.as_ref().map(f));
+        println!("  {name:<16} {a:>10.3} {} {} {} {}", cell(o), ratio(a, o), cell(e), ratio(a, e));
+    };
+    row("build (s)", |t| t.build_s);
+    row("primary Mrays/s", |t| t.primary_mrays);
+    row("shadow Mrays/s", |t| t.shadow_mrays);
+    row("AO Mrays/s", |t| t.ao_mrays);
+    println!("  full render: {:.4} s ({}×{}, {} spp)", r.render_s, scene.render.width, scene.render.height, scene.render.samples);
+    println!("  (ratios are illum/baseline: for build seconds lower is better, for rays/s higher is better)");
+    if r.embree.is_none() {
+        println!("  (Embree: build with --features embree-baseline, needs libembree-dev)");
+    }
+    Ok(())
+}
