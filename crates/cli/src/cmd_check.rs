@@ -7,7 +7,7 @@ use illum_core::scene::{AmbientIrradiance, Shape};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scene file (.toml or .json); absent: the built-in `spheres` demo
+    /// Scene file (.toml or .json, or a .gltf/.glb model); absent: the built-in `spheres` demo
     scene: Option<PathBuf>,
 }
 

@@ -1,9 +1,15 @@
-//! `illum`: the command-line front end. Subcommands: render, check, demo, bench.
+//! `illum`: the command-line front end. Subcommands: render, check, demo, bench, and the study
+//! tools lobe, fit, compare, sheet.
 
 mod cmd_bench;
 mod cmd_check;
+mod cmd_compare;
 mod cmd_demo;
+mod cmd_fit;
+mod cmd_lobe;
 mod cmd_render;
+mod cmd_sheet;
+mod font;
 mod layers_out;
 
 use clap::{Parser, Subcommand};
@@ -35,6 +41,14 @@ enum Command {
     Demo(cmd_demo::Args),
     /// Benchmark BVH build and ray throughput (primary, shadow, AO) against obvhs
     Bench(cmd_bench::Args),
+    /// Plot BRDF lobes in the plane of incidence (polar plot, .png or .svg; --csv for the values)
+    Lobe(cmd_lobe::Args),
+    /// Fit the Blinn-Phong exponent that best matches a Phong lobe (least squares, cos-weighted)
+    Fit(cmd_fit::Args),
+    /// Compare two images: RMSE, PSNR, max abs, mean relative error, SSIM; heat map; pass/fail exit code
+    Compare(cmd_compare::Args),
+    /// Render a grid of variants of a scene (--vary PATH=V1,V2,…) with row and column labels
+    Sheet(cmd_sheet::Args),
 }
 
 fn main() {
@@ -44,6 +58,10 @@ fn main() {
         Command::Check(a) => cmd_check::run(a),
         Command::Demo(a) => cmd_demo::run(a),
         Command::Bench(a) => cmd_bench::run(a),
+        Command::Lobe(a) => cmd_lobe::run(a),
+        Command::Fit(a) => cmd_fit::run(a),
+        Command::Compare(a) => cmd_compare::run(a),
+        Command::Sheet(a) => cmd_sheet::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -51,11 +69,29 @@ fn main() {
     }
 }
 
-/// Loads SCENE, or the named built-in demo when SCENE is absent.
+/// Loads SCENE (a scene file, or a .gltf/.glb as a whole scene), or the built-in `spheres`
+/// demo when SCENE is absent.
 pub fn load_scene(path: Option<&std::path::Path>) -> anyhow::Result<illum_core::Scene> {
+    load_scene_with(path, &[])
+}
+
+/// As [`load_scene`], with the `--set` overrides applied to the scene document.
+pub fn load_scene_with(
+    path: Option<&std::path::Path>,
+    sets: &[illum_core::scene::set::Assignment],
+) -> anyhow::Result<illum_core::Scene> {
+    use illum_core::scene::set::SceneText;
     let scene = match path {
-        Some(p) => illum_core::scene::load_file(p)?,
-        None => illum_core::demo::load("spheres")?,
+        Some(p) if illum_core::scene::gltf::is_gltf(p) => {
+            if !sets.is_empty() {
+                anyhow::bail!("{}: --set edits scene files; for a glTF use the render flags, or a scene file with type = \"mesh\", file = \"{}\"", p.display(), p.display());
+            }
+            illum_core::scene::gltf::load_scene(p)?
+        }
+        Some(p) => SceneText::read(p)?.load(sets)?,
+        None => {
+            SceneText::from_str(illum_core::demo::source("spheres").unwrap_or_default(), "<demo:spheres>").load(sets)?
+        }
     };
     for w in &scene.warnings {
         eprintln!("warning: {w}");

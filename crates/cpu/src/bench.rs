@@ -281,6 +281,6 @@ pub fn displaced_sphere_scene(triangles: usize) -> Scene {
             *point = Vec3::new(0.0, -1.1, 0.0);
         }
     }
-    scene.lights.push(Light { kind: LightKind::Directional { direction: Vec3::new(-0.3, -1.0, -0.4).normalize(), irradiance: 0.8 }, color: Vec3::ONE, shadows: true });
+    scene.lights.push(Light { kind: LightKind::Directional { direction: Vec3::new(-0.3, -1.0, -0.4).normalize(), irradiance: 0.8 }, color: Vec3::ONE, shadows: true, range: None });
     scene
 }

@@ -175,12 +175,23 @@ fn read_material(t: &Table) -> Result<Material, SceneError> {
     let name = t.string("name")?.ok_or_else(|| t.missing_msg("name", "missing (required): objects refer to materials by name"))?;
     let d = Material::default();
     let diffuse = t.color("diffuse", d.diffuse)?;
+    let model = Model::parse(&t.choice("model", "lambert", &Model::NAMES)?).unwrap_or(Model::Lambert);
+    let mut shininess = t.num_in("shininess", Some(d.shininess as f64), "≥ 0", |x| x >= 0.0)? as f32;
+    // exponent_from = "phong": `shininess` is a Phong exponent, converted by the least-squares
+    // lobe fit at normal incidence (crate::fit, cached).
+    if t.string("exponent_from")?.is_some() {
+        t.choice("exponent_from", "phong", &["phong"])?;
+        if model != Model::BlinnPhong {
+            return Err(t.err("exponent_from", "applies only to model = \"blinn-phong\""));
+        }
+        shininess = crate::fit::blinn_from_phong(shininess).map_err(|e| t.err("shininess", e))?;
+    }
     let m = Material {
         name,
-        model: Model::parse(&t.choice("model", "lambert", &Model::NAMES)?).unwrap_or(Model::Lambert),
+        model,
         diffuse,
         specular: t.color("specular", d.specular)?,
-        shininess: t.num_in("shininess", Some(d.shininess as f64), "≥ 0", |x| x >= 0.0)? as f32,
+        shininess,
         ambient: t.color("ambient", diffuse)?,
         mirror: t.color("mirror", Vec3::ZERO)?,
         emission: t.color("emission", Vec3::ZERO)?,
@@ -270,11 +281,16 @@ fn read_object(
         }
         _ => {
             let over = material_index(t, materials, declared, false)?;
-            let file = t.string("file")?.ok_or_else(|| t.missing_msg("file", "missing (required): path of an .obj file"))?;
+            let file = t.string("file")?.ok_or_else(|| t.missing_msg("file", "missing (required): path of an .obj, .gltf or .glb file"))?;
             let smooth = t.bool("smooth", true)?;
             let path = base.join(&file);
             let opts = obj::MeshOptions { smooth, world_from_object: m, material_override: over };
-            let mut mesh: Mesh = obj::load(&path, &opts, materials, warnings).map_err(|e| t.err("file", e))?;
+            let mut mesh: Mesh = if super::gltf::is_gltf(&path) {
+                super::gltf::load(&path, &opts, materials, warnings)
+            } else {
+                obj::load(&path, &opts, materials, warnings)
+            }
+            .map_err(|e| t.err("file", e))?;
             mesh.source = Some(super::MeshSource {
                 file,
                 smooth,
@@ -327,7 +343,7 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
             }
         }
     };
-    let l = Light { kind, color: t.color("color", Vec3::ONE)?, shadows: t.bool("shadows", true)? };
+    let l = Light { kind, color: t.color("color", Vec3::ONE)?, shadows: t.bool("shadows", true)?, range: None };
     t.finish()?;
     Ok(l)
 }
@@ -371,6 +387,16 @@ mod tests {
             }
             ref k => panic!("{k:?}"),
         }
+    }
+
+    #[test]
+    fn exponent_from_phong_converts_shininess_with_the_fit() {
+        let base = "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n[[material]]\nname = \"m\"\nshininess = 32\nexponent_from = \"phong\"\n";
+        let s = load_str(&format!("{base}model = \"blinn-phong\"\n"), "t.toml", Format::Toml, None).unwrap();
+        let want = crate::fit::fit(32.0, 0.0).unwrap().blinn as f32;
+        assert_eq!(s.materials[0].shininess, want);
+        let e = load_str(&format!("{base}model = \"phong\"\n"), "t.toml", Format::Toml, None).unwrap_err().to_string();
+        assert!(e.contains("t.toml:8: material[0].exponent_from: applies only to model = \"blinn-phong\""), "{e}");
     }
 
     #[test]

@@ -3,9 +3,11 @@
 //! Units: lengths in scene units, angles in radians internally (degrees in files), colours as
 //! linear RGB, power Φ in watts, irradiance E in W/m², radiance L in W/(m²·sr).
 
+pub mod gltf;
 mod load;
 pub mod obj;
 mod save;
+pub mod set;
 pub mod tree;
 
 use std::path::PathBuf;

@@ -77,7 +77,7 @@ pub fn load(path: &Path, opts: &MeshOptions, materials: &mut Vec<Material>, warn
     }
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if ext != "obj" {
-        return Err(format!("unsupported mesh format \".{ext}\" (supported: .obj)"));
+        return Err(format!("unsupported mesh format \".{ext}\" (supported: .obj, .gltf, .glb)"));
     }
     let lo = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
