@@ -117,6 +117,7 @@ pub fn load(path: &Path) -> Result<Image, String> {
             Ok(Image { width: w, height: h, pixels })
         }
         FileKind::Exr => {
+            check_exr_size(path)?;
             let img = exr::prelude::read_first_rgba_layer_from_file(
                 path,
                 |res, _| Image::new(res.width() as u32, res.height() as u32),
@@ -132,6 +133,15 @@ pub fn load(path: &Path) -> Result<Image, String> {
 mod tests {
     use super::*;
 
+    /// Found by fuzzing (fuzz/artifacts/image): a malformed header that hung the EXR reader.
+    #[test]
+    fn malformed_exr_is_an_error_quickly() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz-exr-timeout.exr");
+        let t = std::time::Instant::now();
+        assert!(load(&p).is_err());
+        assert!(t.elapsed().as_secs_f64() < 2.0, "took {:?}", t.elapsed());
+    }
+
     #[test]
     fn exr_round_trips_linear_radiance_exactly() {
         let dir = std::env::temp_dir().join(format!("illum-img-{}", std::process::id()));
@@ -145,6 +155,29 @@ mod tests {
         assert!(leftovers.is_empty());
         std::fs::remove_dir_all(&dir).unwrap();
     }
+}
+
+/// Largest image side illum reads or writes (as for renders).
+pub const MAX_SIDE: usize = 16384;
+
+/// Refuses EXRs whose header declares an image larger than illum handles, before the reader
+/// allocates (found by fuzzing: a header with absurd sizes made the reader run for minutes).
+fn check_exr_size(path: &Path) -> Result<(), String> {
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| format!("{}: cannot read EXR: {e}", path.display()))?;
+    for h in meta.headers.iter() {
+        let s = h.layer_size;
+        let blocks = h.chunk_count;
+        if s.width() > MAX_SIDE || s.height() > MAX_SIDE || h.channels.list.len() > 1024 || blocks > MAX_SIDE * 64 {
+            return Err(format!(
+                "{}: EXR of {}×{} pixels, {} channels: larger than illum reads ({MAX_SIDE}×{MAX_SIDE})",
+                path.display(),
+                s.width(),
+                s.height(),
+                h.channels.list.len()
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// One named layer of a multi-layer EXR: RGB (`<name>.R/G/B`) or a scalar (`<name>.Y`).

@@ -70,6 +70,46 @@ fn first_bad_vertex_line(path: &Path) -> Option<usize> {
     .map(|i| i + 1)
 }
 
+/// Checks every face index against the vertex, texture-coordinate and normal counts seen so
+/// far (OBJ indices are 1-based, negative ones relative to the end), naming the OBJ line of
+/// the first bad one. tobj trusts them (an out-of-range relative index overflows inside it),
+/// so they are checked before it runs.
+fn check_face_indices(path: &Path, text: &str) -> Result<(), String> {
+    let (mut nv, mut nt, mut nn) = (0i64, 0i64, 0i64);
+    for (i, line) in text.lines().enumerate() {
+        let mut w = line.split_whitespace();
+        match w.next() {
+            Some("v") => nv += 1,
+            Some("vt") => nt += 1,
+            Some("vn") => nn += 1,
+            Some("f") | Some("l") => {
+                for vert in w {
+                    for (k, part) in vert.split('/').enumerate() {
+                        if part.is_empty() {
+                            continue;
+                        }
+                        let count = [nv, nt, nn].get(k).copied().unwrap_or(0);
+                        let what = ["vertex", "texture coordinate", "normal"].get(k).copied().unwrap_or("index");
+                        let ok = match part.parse::<i64>() {
+                            Ok(x) => (x >= 1 && x <= count) || (x < 0 && x >= -count),
+                            Err(_) => false,
+                        };
+                        if !ok {
+                            return Err(format!(
+                                "{}:{}: face {what} index {part} is out of range ({count} defined before this line)",
+                                path.display(),
+                                i + 1
+                            ));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// Loads an OBJ into world space. New materials from its MTL are appended to `materials`.
 pub fn load(path: &Path, opts: &MeshOptions, materials: &mut Vec<Material>, warnings: &mut Vec<String>) -> Result<Mesh, String> {
     if !path.is_file() {
@@ -79,6 +119,8 @@ pub fn load(path: &Path, opts: &MeshOptions, materials: &mut Vec<Material>, warn
     if ext != "obj" {
         return Err(format!("unsupported mesh format \".{ext}\" (supported: .obj, .gltf, .glb)"));
     }
+    let text = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    check_face_indices(path, &String::from_utf8_lossy(&text))?;
     let lo = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
     // tobj indexes its arrays with the file's face indices; a malformed file must not take
@@ -184,6 +226,28 @@ mod tests {
         } else {
             eprintln!("SKIP: {} is absent", p.display());
             None
+        }
+    }
+
+    /// Found by fuzzing (fuzz/artifacts/obj): a relative normal index that overflowed in tobj.
+    #[test]
+    fn out_of_range_face_indices_are_an_error_naming_the_line() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz-obj-index-overflow.obj");
+        let opts = MeshOptions { smooth: true, world_from_object: Mat4::IDENTITY, material_override: None };
+        let err = load(&p, &opts, &mut Vec::new(), &mut Vec::new()).unwrap_err();
+        assert!(err.contains("fuzz-obj-index-overflow.obj:7: face normal index -3 is out of range"), "{err}");
+        let dir = std::env::temp_dir().join(format!("illum-obj-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (text, want) in [
+            ("v 0 0 0\nv 1 0 0\nf 1 2 3\n", ":3: face vertex index 3"),
+            ("v 0 0 0\nf 1 -2 1\n", ":2: face vertex index -2"),
+            ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2 3\n", "texture coordinate index 1"),
+            ("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", ":2: vertex with a NaN"),
+        ] {
+            let f = dir.join("t.obj");
+            std::fs::write(&f, text).unwrap();
+            let err = load(&f, &opts, &mut Vec::new(), &mut Vec::new()).unwrap_err();
+            assert!(err.contains(want), "{text:?}: {err}");
         }
     }
 
