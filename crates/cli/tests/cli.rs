@@ -226,7 +226,7 @@ fn layers_exr_names_channels_as_blender_does_and_png_writes_one_file_per_layer()
     }
     let out = illum(&["render", "--width", "40", "--height", "24", "--layers", "-o", "l.png"], &dir);
     assert!(out.status.success());
-    for n in ["diffuse", "specular", "ambient", "normal", "depth", "ao"] {
+    for n in ["diffuse", "specular", "ambient", "normal", "depth", "ao", "terms"] {
         assert!(dir.join(format!("l.{n}.png")).is_file(), "l.{n}.png");
     }
 }
