@@ -369,6 +369,35 @@ fn _spot_factor<'py>(
     Ok(PyArray1::from_vec(py, out))
 }
 
+/// The Blinn-Phong exponent whose normalised lobe best matches the normalised Phong lobe of
+/// exponent `phong` at view angle `incidence` (degrees): the cos θ_l-weighted least squares
+/// over the hemisphere of light directions (docs/study-tools.md).
+#[pyfunction]
+#[pyo3(signature = (phong, incidence = 0.0))]
+fn fit_blinn_exponent<'py>(py: Python<'py>, phong: f64, incidence: f64) -> PyResult<Bound<'py, PyDict>> {
+    let f = illum_core::fit::fit(phong, incidence).map_err(PyValueError::new_err)?;
+    let d = PyDict::new(py);
+    d.set_item("phong", f.phong)?;
+    d.set_item("incidence", f.incidence_deg)?;
+    d.set_item("blinn", f.blinn)?;
+    d.set_item("residual", f.residual)?;
+    d.set_item("rule_of_thumb_residual", f.rule_of_thumb_residual)?;
+    Ok(d)
+}
+
+/// Image metrics of `illum compare`: rmse, psnr, max_abs, mean_rel, ssim.
+#[pyfunction]
+fn compare<'py>(py: Python<'py>, a: PyReadonlyArray3<f32>, b: PyReadonlyArray3<f32>) -> PyResult<Bound<'py, PyDict>> {
+    let m = illum_core::compare::compare(&image_from_array(&a)?, &image_from_array(&b)?).map_err(PyValueError::new_err)?;
+    let d = PyDict::new(py);
+    d.set_item("rmse", m.rmse)?;
+    d.set_item("psnr", m.psnr)?;
+    d.set_item("max_abs", m.max_abs)?;
+    d.set_item("mean_rel", m.mean_rel)?;
+    d.set_item("ssim", m.ssim)?;
+    Ok(d)
+}
+
 /// Names of the built-in scenes.
 #[pyfunction]
 fn demos(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
@@ -384,6 +413,8 @@ fn _illum(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_brdf, m)?)?;
     m.add_function(wrap_pyfunction!(_spot_factor, m)?)?;
     m.add_function(wrap_pyfunction!(demos, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_blinn_exponent, m)?)?;
+    m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add("CONVENTIONS", Convention::NAMES.to_vec())?;
     Ok(())
 }

@@ -218,3 +218,15 @@ def test_render_layers_sum_to_beauty_and_match_render_image():
     img = s.render_image(width=64, height=36, samples=1)
     np.testing.assert_allclose(layers["beauty"], img, rtol=1e-4, atol=1e-6)
     assert layers["depth"].shape == (36, 64) and layers["normal"].shape == (36, 64, 3)
+
+
+def test_fit_and_compare_match_the_cli_tools():
+    f = illum.fit_blinn_exponent(phong=32, incidence=0)
+    assert set(f) == {"phong", "incidence", "blinn", "residual", "rule_of_thumb_residual"}
+    assert 3.9 < f["blinn"] / 32 < 4.3 and f["residual"] < f["rule_of_thumb_residual"]
+    a = np.zeros((8, 8, 3), np.float32)
+    m = illum.compare(a, a + 0.25)
+    assert abs(m["rmse"] - 0.25) < 1e-6 and m["max_abs"] == pytest.approx(0.25)
+    assert illum.compare(a, a)["rmse"] == 0
+    with pytest.raises(ValueError):
+        illum.compare(a, np.zeros((4, 8, 3), np.float32))

@@ -21,14 +21,22 @@ from typing import Any, Dict, Iterator, List, Optional, Sequence, Union
 import numpy as np
 
 from . import brdf, lights
-from ._illum import NativeScene, SceneError, demos, load_image
+from ._illum import NativeScene, SceneError, demos, fit_blinn_exponent, load_image
+from ._illum import compare as _compare
 from ._illum import save as _save
 from .lights import DirectionalLight, PointLight, SpotLight
 
 __all__ = [
     "Scene", "SceneError", "Image", "save", "load_image", "show", "demos", "brdf", "lights",
-    "PointLight", "DirectionalLight", "SpotLight",
+    "PointLight", "DirectionalLight", "SpotLight", "fit_blinn_exponent", "compare",
 ]
+
+
+def compare(a: np.ndarray, b: np.ndarray) -> Dict[str, float]:
+    """`illum compare`'s metrics of two (H, W, 3) images: rmse, psnr, max_abs, mean_rel, ssim."""
+    a = np.ascontiguousarray(np.asarray(a, dtype=np.float32))
+    b = np.ascontiguousarray(np.asarray(b, dtype=np.float32))
+    return _compare(a, b)
 
 
 class _View:
