@@ -214,7 +214,10 @@ pub fn save_exr_layers(beauty: &Image, layers: &[NamedLayer], path: &Path) -> Re
 }
 
 /// Reads every f32 channel of an EXR's first part by name (for tests and tools).
-pub fn load_exr_channels(path: &Path) -> Result<(u32, u32, Vec<(String, Vec<f32>)>), String> {
+/// (width, height, [(channel name, samples)]) of an EXR's first part.
+pub type ExrChannels = (u32, u32, Vec<(String, Vec<f32>)>);
+
+pub fn load_exr_channels(path: &Path) -> Result<ExrChannels, String> {
     use exr::prelude::*;
     let img = read_all_flat_layers_from_file(path).map_err(|e| format!("{}: cannot read EXR: {e}", path.display()))?;
     let layer = img.layer_data.first().ok_or_else(|| format!("{}: no layers", path.display()))?;
