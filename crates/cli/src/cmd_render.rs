@@ -28,7 +28,7 @@ pub struct Args {
     /// Samples per pixel: 1 = one ray through each pixel centre, >1 = stratified jitter
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1048576))]
     samples: Option<u32>,
-    /// Engine: trace (CPU ray tracer)
+    /// Engine: trace (CPU ray tracer) or raster (GPU rasteriser, wgpu)
     #[arg(long)]
     engine: Option<String>,
     /// Convention: physical (energy-normalised) or lecture (the slides' equations)
@@ -62,8 +62,9 @@ fn apply_overrides(s: &mut Scene, a: &Args) -> anyhow::Result<()> {
     if let Some(e) = &a.engine {
         r.engine = match Engine::parse(e) {
             Some(Engine::Trace) => Engine::Trace,
-            Some(other) => bail!("--engine {}: not available in this version of illum (available: trace)", other.name()),
-            None => bail!("--engine {e}: unknown engine (available: trace)"),
+            Some(Engine::Raster) => Engine::Raster,
+            Some(other) => bail!("--engine {}: not available in this version of illum (available: trace, raster)", other.name()),
+            None => bail!("--engine {e}: unknown engine (available: trace, raster)"),
         };
     }
     if let Some(c) = &a.convention {
@@ -88,6 +89,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     image::file_kind(&a.output).map_err(anyhow::Error::msg)?;
     let mut scene = crate::load_scene(a.scene.as_deref())?;
     apply_overrides(&mut scene, &a)?;
+    if scene.render.engine == Engine::Raster {
+        return run_raster(&scene, &a);
+    }
     let t0 = Instant::now();
     let world = World::new(&scene);
     let build_s = t0.elapsed().as_secs_f64();
@@ -128,4 +132,28 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         a.output.display()
     );
     Ok(())
+}
+
+/// `--engine raster`: the GPU rasteriser, headless; the same image files as the CPU path.
+#[cfg(feature = "gpu")]
+fn run_raster(scene: &Scene, a: &Args) -> anyhow::Result<()> {
+    let r = &scene.render;
+    let out = illum_gpu::render(scene)?;
+    image::save(&out.image, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?;
+    eprintln!(
+        "{}×{} raster ({}), {} samples, on {}: {:.3} s → {}",
+        r.width,
+        r.height,
+        r.convention.name(),
+        r.samples,
+        out.adapter,
+        out.seconds,
+        a.output.display()
+    );
+    Ok(())
+}
+
+#[cfg(not(feature = "gpu"))]
+fn run_raster(_: &Scene, _: &Args) -> anyhow::Result<()> {
+    bail!("engine \"raster\": this illum was built without the `gpu` feature (rebuild with default features)")
 }

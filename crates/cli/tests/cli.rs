@@ -146,7 +146,7 @@ fn demo_writes_a_scene_that_renders_and_checks() {
 #[test]
 fn unavailable_engine_is_refused_clearly() {
     let dir = tmpdir("engine");
-    std::fs::write(dir.join("s.toml"), BASE.replace("height = 24", "height = 24\nengine = \"raster\"")).unwrap();
+    std::fs::write(dir.join("s.toml"), BASE.replace("height = 24", "height = 24\nengine = \"path\"")).unwrap();
     let out = illum(&["render", "s.toml"], &dir);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1));

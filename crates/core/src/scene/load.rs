@@ -14,7 +14,7 @@ use crate::shading::{Convention, Material, Model};
 use crate::tonemap::Tonemap;
 
 /// Engines this build can run; the others are refused at load time with a clear message.
-pub const IMPLEMENTED_ENGINES: [&str; 1] = ["trace"];
+pub const IMPLEMENTED_ENGINES: [&str; 2] = ["trace", "raster"];
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
@@ -105,7 +105,7 @@ fn read_render(t: &Table) -> Result<RenderSettings, SceneError> {
     let d = RenderSettings::default();
     let engine_name = t.choice("engine", "trace", &Engine::NAMES)?;
     if !IMPLEMENTED_ENGINES.contains(&engine_name.as_str()) {
-        return Err(t.err("engine", format!("engine \"{engine_name}\" is not available in this version of illum (available: \"trace\")")));
+        return Err(t.err("engine", format!("engine \"{engine_name}\" is not available in this version of illum (available: \"trace\", \"raster\")")));
     }
     let r = RenderSettings {
         width: t.int_in("width", d.width as i64, 1, 16384)? as u32,

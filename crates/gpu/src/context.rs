@@ -1,0 +1,93 @@
+//! The wgpu adapter and device. On machines without a GPU, Mesa's lavapipe (software Vulkan,
+//! packages mesa-vulkan-drivers and libvulkan1) provides the "llvmpipe" adapter.
+
+use std::fmt;
+
+/// Why the raster engine could not run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum GpuError {
+    /// No wgpu adapter on this machine (no GPU driver and no lavapipe).
+    NoAdapter(String),
+    /// The adapter exists but refused the device or a resource.
+    Device(String),
+    /// The scene asks for something the raster engine does not do.
+    Unsupported(String),
+}
+
+impl fmt::Display for GpuError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GpuError::NoAdapter(s) => write!(
+                f,
+                "no GPU adapter found ({s}); the raster engine needs a Vulkan, Metal, DX12 or GL driver — \
+                 on Linux without a GPU install Mesa's software Vulkan: apt-get install mesa-vulkan-drivers libvulkan1"
+            ),
+            GpuError::Device(s) => write!(f, "GPU device error: {s}"),
+            GpuError::Unsupported(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+impl std::error::Error for GpuError {}
+
+/// A device and its queue, with what the adapter can do.
+pub struct Gpu {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    /// Adapter name and backend, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan)".
+    pub adapter_name: String,
+    /// Sample counts the HDR colour format supports as a multisampled render target.
+    pub msaa_counts: Vec<u32>,
+}
+
+impl Gpu {
+    /// The default adapter (wgpu's choice: a discrete/integrated GPU first, else a CPU one).
+    pub fn new() -> Result<Gpu, GpuError> {
+        pollster::block_on(Self::new_async())
+    }
+
+    async fn new_async() -> Result<Gpu, GpuError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = instance
+            .request_adapter(&wgpu::RequestAdapterOptions::default())
+            .await
+            .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
+        let info = adapter.get_info();
+        let adapter_name = format!("{} ({:?})", info.name, info.backend);
+        let want = wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
+        let required_features = adapter.features() & want;
+        let flags = adapter.get_texture_format_features(crate::raster::HDR_FORMAT).flags;
+        let msaa_counts = [1u32, 2, 4, 8, 16]
+            .into_iter()
+            .filter(|&n| n == 1 || (!required_features.is_empty() && flags.sample_count_supported(n)))
+            .collect();
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("illum"),
+                required_features,
+                required_limits: adapter.limits(),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| GpuError::Device(e.to_string()))?;
+        Ok(Gpu { device, queue, adapter_name, msaa_counts })
+    }
+}
+
+/// The adapter for a GPU test, or None after printing why the test skips. With
+/// `ILLUM_REQUIRE_GPU=1` (set by .ci/run once lavapipe is installed) a missing adapter fails.
+pub fn gpu_for_test(test: &str) -> Option<Gpu> {
+    match Gpu::new() {
+        Ok(g) => {
+            eprintln!("{test}: on {}", g.adapter_name);
+            Some(g)
+        }
+        Err(e) => {
+            if std::env::var("ILLUM_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("{test}: ILLUM_REQUIRE_GPU=1 but {e}");
+            }
+            eprintln!("SKIP: {test}: {e}");
+            None
+        }
+    }
+}

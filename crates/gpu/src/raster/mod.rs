@@ -1,0 +1,601 @@
+//! The `raster` engine: a headless wgpu rasteriser of the scene (raster.wgsl beside this file).
+//!
+//! Spheres, planes and quads are ray-cast impostors: proxy geometry covers their pixels and the
+//! fragment shader intersects the camera ray with the exact primitive, writes its depth and
+//! shades its exact normal. Meshes are triangles whose vertex normals are interpolated
+//! perspective-correctly, i.e. with the barycentrics of the camera ray's hit — the normal the
+//! CPU engine interpolates. The projection `clip_from_world` maps every world point to the pixel
+//! position `CameraFrame::project` gives, and each fragment's ray is `CameraFrame::direction`
+//! at its pixel centre, so with `samples = 1` both engines shade the same points.
+//!
+//! The target is HDR (`HDR_FORMAT`, f32 linear radiance W/(m²·sr)); with `samples` > 1 the
+//! fragments of analytic primitives are shaded per sample and `resolve.wgsl` averages them.
+//! Depth is reverse Z with an infinite far plane (depth = near/z_view), which keeps f32 depth
+//! precise at any distance and lets infinite planes reach the horizon.
+
+use std::time::Instant;
+
+use glam::{Mat4, Vec3, Vec4};
+use illum_core::camera::CameraFrame;
+use illum_core::image::Image;
+use illum_core::scene::{Scene, Shape};
+use wgpu::util::DeviceExt;
+
+use crate::context::{Gpu, GpuError};
+use crate::shading::{convention_id, GpuLight, GpuMaterial};
+
+pub const RASTER_WGSL: &str = include_str!("raster.wgsl");
+pub const RESOLVE_WGSL: &str = include_str!("resolve.wgsl");
+
+/// The offscreen colour target: linear radiance in f32 (no quantisation before tone mapping).
+pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Vertices per analytic primitive instance: the 12 triangles of a sphere's bounding cube.
+const PROXY_VERTICES: u32 = 36;
+
+crate::gpu_consts! { wgsl_consts;
+    PRIM_SPHERE: u32 = 0;
+    PRIM_PLANE: u32 = 1;
+    PRIM_QUAD: u32 = 2;
+}
+
+crate::gpu_struct! {
+    /// Per-frame constants: the camera, the ambient light, counts.
+    pub struct GpuFrame {
+        /// clip_from_world: reverse-Z, infinite far plane, pixel centres as camera.rs
+        pub clip_from_world: [[f32; 4]; 4],
+        /// eye position (scene units)
+        pub origin: [f32; 3],
+        /// tan(fov/2)
+        pub tan_half: f32,
+        pub forward: [f32; 3],
+        /// image width, pixels
+        pub width: f32,
+        pub right: [f32; 3],
+        /// image height, pixels
+        pub height: f32,
+        pub up: [f32; 3],
+        /// near-plane distance (scene units)
+        pub near: f32,
+        /// E_a per RGB channel, W/m²
+        pub e_a: [f32; 3],
+        /// CONV_*
+        pub convention: u32,
+        /// C_a, colour of the ambient light
+        pub c_a: [f32; 3],
+        pub n_lights: u32,
+        /// radiance of rays that hit nothing, W/(m²·sr)
+        pub background: [f32; 3],
+        pub n_prims: u32,
+    }
+}
+
+crate::gpu_struct! {
+    /// An analytic primitive. Sphere: a = centre, b.x = radius. Plane: a = point, b = unit
+    /// normal. Quad: a = corner, b = edge1, c = edge2 (front face b × c).
+    pub struct GpuPrimitive {
+        pub a: [f32; 3],
+        /// PRIM_*
+        pub kind: u32,
+        pub b: [f32; 3],
+        /// index into the materials
+        pub material: u32,
+        pub c: [f32; 3],
+        /// +1, or −1 where the object's normal is flipped
+        pub sign: f32,
+    }
+}
+
+crate::gpu_struct! {
+    /// A mesh vertex, one per triangle corner (materials and flips are per triangle).
+    pub struct GpuVertex {
+        /// world space
+        pub position: [f32; 3],
+        pub material: u32,
+        /// vertex shading normal (world space), zero for flat shading
+        pub normal: [f32; 3],
+        pub _pad0: f32,
+        /// the triangle's unit geometric normal (winding, times the flip sign)
+        pub ng: [f32; 3],
+        pub _pad1: f32,
+    }
+}
+
+/// clip_from_world for the CPU camera: x_ndc = u/(tan_half·W/H), y_ndc = v/tan_half with
+/// (u, v) = (x_view, y_view)/z_view, and depth = near/z_view (reverse Z, infinite far plane).
+/// wgpu maps x_ndc ∈ [−1, 1] to x ∈ [0, W] and y_ndc = 1 to the top row, so a point projects
+/// to exactly `CameraFrame::project`'s pixel position.
+pub fn clip_from_world(f: &CameraFrame, near: f32) -> Mat4 {
+    let sx = 1.0 / (f.tan_half * f.width as f32 / f.height as f32);
+    let sy = 1.0 / f.tan_half;
+    let o = f.origin;
+    let rows = [
+        (f.right * sx).extend(-f.right.dot(o) * sx),
+        (f.up * sy).extend(-f.up.dot(o) * sy),
+        Vec4::new(0.0, 0.0, 0.0, near),
+        f.forward.extend(-f.forward.dot(o)),
+    ];
+    Mat4::from_cols(rows[0], rows[1], rows[2], rows[3]).transpose()
+}
+
+/// The scene's data in GPU layout.
+pub struct SceneData {
+    pub frame: GpuFrame,
+    pub materials: Vec<GpuMaterial>,
+    pub lights: Vec<GpuLight>,
+    pub prims: Vec<GpuPrimitive>,
+    pub vertices: Vec<GpuVertex>,
+}
+
+/// The near-plane distance: 1e-5 of the scene's size (reverse-Z f32 depth keeps ~2^-23
+/// relative precision everywhere, so a tiny near plane costs nothing).
+fn near_plane(scene: &Scene) -> f32 {
+    let mut size = 1.0f32;
+    if let Some((lo, hi)) = scene.finite_bounds() {
+        size = (hi - lo).length() + (scene.camera.position - 0.5 * (lo + hi)).length();
+    }
+    if size.is_finite() && size > 0.0 {
+        1e-5 * size
+    } else {
+        1e-5
+    }
+}
+
+impl SceneData {
+    pub fn new(scene: &Scene) -> SceneData {
+        let (w, h) = (scene.render.width, scene.render.height);
+        let f = scene.camera.frame(w, h);
+        let near = near_plane(scene);
+        let e_a = illum_core::ambient::irradiance(scene);
+        let materials: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
+        let lights: Vec<GpuLight> = scene.lights.iter().map(GpuLight::from).collect();
+        let mut prims = Vec::new();
+        let mut vertices = Vec::new();
+        for o in &scene.objects {
+            let sign = if o.flip { -1.0 } else { 1.0 };
+            let mut p = GpuPrimitive { material: o.material, sign, ..Default::default() };
+            match &o.shape {
+                Shape::Sphere { center, radius } => {
+                    p.kind = PRIM_SPHERE;
+                    p.a = (*center).into();
+                    p.b = [*radius, 0.0, 0.0];
+                    prims.push(p);
+                }
+                Shape::Plane { point, normal } => {
+                    p.kind = PRIM_PLANE;
+                    p.a = (*point).into();
+                    p.b = (*normal).into();
+                    prims.push(p);
+                }
+                Shape::Quad { corner, edge1, edge2 } => {
+                    p.kind = PRIM_QUAD;
+                    p.a = (*corner).into();
+                    p.b = (*edge1).into();
+                    p.c = (*edge2).into();
+                    prims.push(p);
+                }
+                Shape::Mesh(m) => {
+                    for (i, t) in m.triangles.iter().enumerate() {
+                        let v = m.triangle(i);
+                        let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * sign;
+                        for (k, &idx) in t.iter().enumerate() {
+                            let normal = if m.normals.is_empty() { Vec3::ZERO } else { m.normals[idx as usize] };
+                            vertices.push(GpuVertex {
+                                position: v[k].into(),
+                                material: m.materials[i],
+                                normal: normal.into(),
+                                ng: ng.into(),
+                                ..Default::default()
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        let frame = GpuFrame {
+            clip_from_world: clip_from_world(&f, near).to_cols_array_2d(),
+            origin: f.origin.into(),
+            tan_half: f.tan_half,
+            forward: f.forward.into(),
+            width: w as f32,
+            right: f.right.into(),
+            height: h as f32,
+            up: f.up.into(),
+            near,
+            e_a: e_a.into(),
+            convention: convention_id(scene.render.convention),
+            c_a: scene.ambient.color.into(),
+            n_lights: lights.len() as u32,
+            background: scene.render.background.into(),
+            n_prims: prims.len() as u32,
+        };
+        SceneData { frame, materials, lights, prims, vertices }
+    }
+}
+
+/// A storage buffer of `items`, never empty (wgpu rejects zero-sized bindings).
+fn storage<T: bytemuck::Pod + Default>(device: &wgpu::Device, label: &str, items: &[T]) -> wgpu::Buffer {
+    let one = [T::default()];
+    let data: &[T] = if items.is_empty() { &one } else { items };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: bytemuck::cast_slice(data),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+/// Compiles `prelude + shading.wgsl + source` into a module.
+pub fn shader_module(device: &wgpu::Device, label: &str, source: &str) -> wgpu::ShaderModule {
+    let text = format!("{}\n{}\n{}", crate::layout::prelude(), crate::shading::SHADING_WGSL, source);
+    device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(text.into()) })
+}
+
+/// A scene uploaded to the GPU with its pipelines, ready to draw frames.
+pub struct Raster<'g> {
+    gpu: &'g Gpu,
+    pub width: u32,
+    pub height: u32,
+    pub samples: u32,
+    background: Vec3,
+    bind_group: wgpu::BindGroup,
+    proxy_pipeline: wgpu::RenderPipeline,
+    mesh_pipeline: wgpu::RenderPipeline,
+    resolve: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
+    vertex_buffer: Option<(wgpu::Buffer, u32)>,
+    n_prims: u32,
+    ms_color: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    resolved: wgpu::Texture,
+}
+
+impl<'g> Raster<'g> {
+    pub fn new(gpu: &'g Gpu, scene: &Scene) -> Result<Raster<'g>, GpuError> {
+        let device = &gpu.device;
+        let (width, height) = (scene.render.width, scene.render.height);
+        let max_dim = device.limits().max_texture_dimension_2d;
+        if width > max_dim || height > max_dim {
+            return Err(GpuError::Unsupported(format!(
+                "{width}×{height}: the raster engine's adapter ({}) renders at most {max_dim}×{max_dim}",
+                gpu.adapter_name
+            )));
+        }
+        let samples = scene.render.samples;
+        if !gpu.msaa_counts.contains(&samples) {
+            return Err(GpuError::Unsupported(format!(
+                "samples = {samples}: the raster engine multisamples with {:?} samples on this adapter ({})",
+                gpu.msaa_counts, gpu.adapter_name
+            )));
+        }
+        let data = SceneData::new(scene);
+        let frame_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("frame"),
+            contents: bytemuck::bytes_of(&data.frame),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let materials = storage(device, "materials", &data.materials);
+        let lights = storage(device, "lights", &data.lights);
+        let prims = storage(device, "prims", &data.prims);
+
+        let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+        let storage_entry = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: vis,
+            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only: true }, has_dynamic_offset: false, min_binding_size: None },
+            count: None,
+        };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("scene"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: vis,
+                    ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+                    count: None,
+                },
+                storage_entry(1),
+                storage_entry(2),
+                storage_entry(3),
+            ],
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("scene"),
+            layout: &layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: frame_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: materials.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: lights.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: prims.as_entire_binding() },
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("scene"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let module = shader_module(device, "raster.wgsl", RASTER_WGSL);
+        let depth_stencil = Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Greater), // reverse Z
+            stencil: Default::default(),
+            bias: Default::default(),
+        });
+        let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
+        let targets = [Some(wgpu::ColorTargetState { format: HDR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL })];
+        let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
+        let proxy_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("proxy"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_proxy"), compilation_options: Default::default(), buffers: &[] },
+            primitive,
+            depth_stencil: depth_stencil.clone(),
+            multisample,
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some(if samples > 1 { "fs_proxy_ms" } else { "fs_proxy" }),
+                compilation_options: Default::default(),
+                targets: &targets,
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32, 2 => Float32x3, 3 => Float32x3];
+        let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("mesh"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_mesh"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<GpuVertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &attrs,
+                })],
+            },
+            primitive,
+            depth_stencil,
+            multisample,
+            fragment: Some(wgpu::FragmentState { module: &module, entry_point: Some("fs_mesh"), compilation_options: Default::default(), targets: &targets }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let vertex_buffer = (!data.vertices.is_empty()).then(|| {
+            let b = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("mesh vertices"),
+                contents: bytemuck::cast_slice(&data.vertices),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+            (b, data.vertices.len() as u32)
+        });
+
+        let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
+        let texture = |label, format, sample_count, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size,
+                mip_level_count: 1,
+                sample_count,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let att = wgpu::TextureUsages::RENDER_ATTACHMENT;
+        let ms_color_tex = texture("hdr", HDR_FORMAT, samples, att | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC);
+        let depth = texture("depth", DEPTH_FORMAT, samples, att).create_view(&Default::default());
+        let ms_color = ms_color_tex.create_view(&Default::default());
+        let (resolved, resolve) = if samples > 1 {
+            let resolved = texture("resolved", HDR_FORMAT, 1, att | wgpu::TextureUsages::COPY_SRC);
+            let rmod = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("resolve.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(RESOLVE_WGSL.into()),
+            });
+            let rlayout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("resolve"),
+                entries: &[wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: true,
+                    },
+                    count: None,
+                }],
+            });
+            let rbg = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("resolve"),
+                layout: &rlayout,
+                entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&ms_color) }],
+            });
+            let rpl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("resolve"),
+                bind_group_layouts: &[Some(&rlayout)],
+                immediate_size: 0,
+            });
+            let pipe = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("resolve"),
+                layout: Some(&rpl),
+                vertex: wgpu::VertexState { module: &rmod, entry_point: Some("vs_fullscreen"), compilation_options: Default::default(), buffers: &[] },
+                primitive: Default::default(),
+                depth_stencil: None,
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState { module: &rmod, entry_point: Some("fs_resolve"), compilation_options: Default::default(), targets: &targets }),
+                multiview_mask: None,
+                cache: None,
+            });
+            (resolved, Some((pipe, rbg)))
+        } else {
+            (ms_color_tex, None)
+        };
+        Ok(Raster {
+            gpu,
+            width,
+            height,
+            samples,
+            background: scene.render.background,
+            bind_group,
+            proxy_pipeline,
+            mesh_pipeline,
+            resolve,
+            vertex_buffer,
+            n_prims: data.prims.len() as u32,
+            ms_color,
+            depth,
+            resolved,
+        })
+    }
+
+    /// Records and submits one frame into the HDR target; returns at once.
+    pub fn draw(&self) -> wgpu::SubmissionIndex {
+        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+        {
+            let bg = self.background;
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("forward"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &self.ms_color,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color { r: bg.x as f64, g: bg.y as f64, b: bg.z as f64, a: 1.0 }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &self.depth,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, &self.bind_group, &[]);
+            if let Some((vb, n)) = &self.vertex_buffer {
+                pass.set_pipeline(&self.mesh_pipeline);
+                pass.set_vertex_buffer(0, vb.slice(..));
+                pass.draw(0..*n, 0..1);
+            }
+            if self.n_prims > 0 {
+                pass.set_pipeline(&self.proxy_pipeline);
+                pass.draw(0..PROXY_VERTICES, 0..self.n_prims);
+            }
+        }
+        if let Some((pipe, bg)) = &self.resolve {
+            let view = self.resolved.create_view(&Default::default());
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("resolve"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(pipe);
+            pass.set_bind_group(0, bg, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        self.gpu.queue.submit([enc.finish()])
+    }
+
+    /// Waits until the GPU has finished all submitted work.
+    pub fn wait(&self) -> Result<(), GpuError> {
+        self.gpu.device.poll(wgpu::PollType::wait_indefinitely()).map(|_| ()).map_err(|e| GpuError::Device(e.to_string()))
+    }
+
+    /// Draws one frame and reads it back as linear radiance.
+    pub fn render(&self) -> Result<Image, GpuError> {
+        self.draw();
+        self.read_back()
+    }
+
+    /// Copies the HDR target to the CPU.
+    pub fn read_back(&self) -> Result<Image, GpuError> {
+        let (w, h) = (self.width, self.height);
+        let texel = 16u32; // Rgba32Float
+        let row = (w * texel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buf = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: row as u64 * h as u64,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+        enc.copy_texture_to_buffer(
+            self.resolved.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buf,
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(h) },
+            },
+            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        );
+        self.gpu.queue.submit([enc.finish()]);
+        let slice = buf.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        rx.recv().map_err(|e| GpuError::Device(e.to_string()))?.map_err(|e| GpuError::Device(e.to_string()))?;
+        let bytes = slice.get_mapped_range().map_err(|e| GpuError::Device(e.to_string()))?;
+        let mut img = Image::new(w, h);
+        for y in 0..h {
+            let line: &[f32] = bytemuck::cast_slice(&bytes[(y * row) as usize..(y * row + w * texel) as usize]);
+            for x in 0..w {
+                let p = &line[(x * 4) as usize..(x * 4 + 3) as usize];
+                img.set(x, y, Vec3::new(p[0], p[1], p[2]));
+            }
+        }
+        drop(bytes);
+        buf.unmap();
+        Ok(img)
+    }
+}
+
+/// What a raster render produced.
+#[derive(Debug, Clone)]
+pub struct RasterOutput {
+    pub image: Image,
+    /// Upload, pipelines, draw and read-back, seconds.
+    pub seconds: f64,
+    pub adapter: String,
+}
+
+/// Renders the scene on the default adapter (the `raster` engine, headless).
+pub fn render(scene: &Scene) -> Result<RasterOutput, GpuError> {
+    let t0 = Instant::now();
+    let gpu = Gpu::new()?;
+    let raster = Raster::new(&gpu, scene)?;
+    let image = raster.render()?;
+    Ok(RasterOutput { image, seconds: t0.elapsed().as_secs_f64(), adapter: gpu.adapter_name.clone() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use illum_core::camera::Camera;
+
+    #[test]
+    fn clip_from_world_projects_to_the_cpu_cameras_pixels() {
+        let cam = Camera { position: Vec3::new(0.3, 1.0, 5.0), look_at: Vec3::new(0.1, 0.2, 0.0), up: Vec3::Y, fov_deg: 40.0 };
+        let f = cam.frame(320, 180);
+        let m = clip_from_world(&f, 0.01);
+        for (px, py, t) in [(0.5f32, 0.5f32, 2.0f32), (160.0, 90.0, 7.0), (319.5, 10.5, 30.0), (42.5, 177.5, 0.5)] {
+            let p = f.origin + f.direction(px, py) * t;
+            let c = m * p.extend(1.0);
+            let (x, y) = ((c.x / c.w + 1.0) * 0.5 * 320.0, (1.0 - c.y / c.w) * 0.5 * 180.0);
+            // f32 round trip through the matrix: well under 1e-3 pixel.
+            assert!((x - px).abs() < 1e-3 && (y - py).abs() < 1e-3, "({px}, {py}) → ({x}, {y})");
+            let z = (p - f.origin).dot(f.forward);
+            assert!((c.z / c.w - 0.01 / z).abs() < 1e-6);
+        }
+    }
+}
