@@ -13,8 +13,9 @@ use illum_core::image::Image;
 use illum_core::scene::Scene;
 use illum_cpu::{RenderOptions, World};
 
-/// Material id and distance of each pixel-centre primary ray (u32::MAX where it misses).
-fn id_depth(scene: &Scene, world: &World) -> Vec<(u32, f32)> {
+/// Material id, distance and shading normal of each pixel-centre primary ray (u32::MAX
+/// where it misses).
+fn id_depth(scene: &Scene, world: &World) -> Vec<(u32, f32, Vec3)> {
     let (w, h) = (scene.render.width, scene.render.height);
     let f = scene.camera.frame(w, h);
     let mut out = Vec::with_capacity((w * h) as usize);
@@ -22,8 +23,8 @@ fn id_depth(scene: &Scene, world: &World) -> Vec<(u32, f32)> {
         for x in 0..w {
             let d = f.direction(x as f32 + 0.5, y as f32 + 0.5);
             out.push(match world.intersect(f.origin, d, 0.0, f32::INFINITY) {
-                Some(hit) => (hit.material, hit.t),
-                None => (u32::MAX, f32::INFINITY),
+                Some(hit) => (hit.material, hit.t, hit.ns),
+                None => (u32::MAX, f32::INFINITY, Vec3::ZERO),
             });
         }
     }
@@ -37,7 +38,7 @@ fn edge_mask(scene: &Scene, world: &World, trace: &Image) -> Vec<bool> {
     for y in 0..h {
         for x in 0..w {
             let i = (y * w + x) as usize;
-            let (m, t) = ids[i];
+            let (m, t, ns) = ids[i];
             let l = trace.pixels[i].max_element();
             'n: for dy in -1..=1 {
                 for dx in -1..=1 {
@@ -46,11 +47,12 @@ fn edge_mask(scene: &Scene, world: &World, trace: &Image) -> Vec<bool> {
                         continue;
                     }
                     let j = (ny * w + nx) as usize;
-                    let (m2, t2) = ids[j];
+                    let (m2, t2, ns2) = ids[j];
                     let l2 = trace.pixels[j].max_element();
-                    let depth_jump = t.is_finite() && t2.is_finite() && (t - t2).abs() > 0.02 * t.min(t2);
-                    let light_jump = (l - l2).abs() > 0.25 * l.max(l2);
-                    if m != m2 || depth_jump || light_jump {
+                    let depth_jump = t.is_finite() && t2.is_finite() && (t - t2).abs() > 0.1 * t.min(t2);
+                    let crease = m != u32::MAX && m2 != u32::MAX && ns.dot(ns2) < 0.9;
+                    let light_jump = (l - l2).abs() > 0.25 * l.max(l2) + 1e-3;
+                    if m != m2 || depth_jump || crease || light_jump {
                         mask[i] = true;
                         break 'n;
                     }
@@ -69,8 +71,10 @@ fn compare(name: &str, scene: &Scene, gpu: &illum_gpu::Gpu) -> (f64, f32, f64) {
     let raster = illum_gpu::Raster::new(gpu, scene).expect("raster").render().expect("render");
     let mask = edge_mask(scene, &world, &trace);
     let (mut ok, mut n, mut worst) = (0usize, 0usize, 0f32);
+    let mut diff = Image::new(scene.render.width, scene.render.height);
     for i in 0..trace.pixels.len() {
         if mask[i] {
+            diff.pixels[i] = Vec3::splat(0.2);
             continue;
         }
         n += 1;
@@ -79,12 +83,15 @@ fn compare(name: &str, scene: &Scene, gpu: &illum_gpu::Gpu) -> (f64, f32, f64) {
         worst = worst.max(err);
         if err <= 1e-3 {
             ok += 1;
+        } else {
+            diff.pixels[i] = Vec3::X;
         }
     }
     if std::env::var("ILLUM_DUMP").is_ok() {
         let dir = std::env::temp_dir();
-        let _ = illum_core::image::save(&trace, &dir.join(format!("{name}-trace.exr")), 0.0, scene.render.tonemap);
-        let _ = illum_core::image::save(&raster, &dir.join(format!("{name}-raster.exr")), 0.0, scene.render.tonemap);
+        let _ = illum_core::image::save(&trace, &dir.join(format!("{name}-trace.png")), scene.render.exposure, scene.render.tonemap);
+        let _ = illum_core::image::save(&diff, &dir.join(format!("{name}-diff.png")), 0.0, scene.render.tonemap);
+        let _ = illum_core::image::save(&raster, &dir.join(format!("{name}-raster.png")), scene.render.exposure, scene.render.tonemap);
     }
     let masked = mask.iter().filter(|&&m| m).count() as f64 / mask.len() as f64;
     let frac = ok as f64 / n.max(1) as f64;

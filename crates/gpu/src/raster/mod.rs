@@ -339,7 +339,14 @@ impl<'g> Raster<'g> {
             multiview_mask: None,
             cache: None,
         });
-        let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32, 2 => Float32x3, 3 => Float32x3];
+        // Offsets from the Rust struct (it has padding, so vertex_attr_array!'s packing is wrong).
+        let attr = |shader_location, format, offset| wgpu::VertexAttribute { format, offset: offset as u64, shader_location };
+        let attrs = [
+            attr(0, wgpu::VertexFormat::Float32x3, std::mem::offset_of!(GpuVertex, position)),
+            attr(1, wgpu::VertexFormat::Uint32, std::mem::offset_of!(GpuVertex, material)),
+            attr(2, wgpu::VertexFormat::Float32x3, std::mem::offset_of!(GpuVertex, normal)),
+            attr(3, wgpu::VertexFormat::Float32x3, std::mem::offset_of!(GpuVertex, ng)),
+        ];
         let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mesh"),
             layout: Some(&pipeline_layout),
