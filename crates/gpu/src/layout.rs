@@ -105,14 +105,17 @@ pub fn wgsl_const(name: &str, ty: &str, v: f64) -> String {
 pub fn prelude() -> String {
     use crate::raster::{GpuFrame, GpuPrimitive, GpuVertex};
     use crate::shading::{GpuLight, GpuMaterial};
+    use crate::shadow::GpuShadowView;
     let mut s = String::from("// ---- generated from Rust by illum_gpu::layout (do not edit) ----\n");
     s += &crate::shading::wgsl_consts();
     s += &crate::raster::wgsl_consts();
+    s += &crate::shadow::wgsl_consts();
     s += &GpuMaterial::wgsl();
     s += &GpuLight::wgsl();
     s += &GpuFrame::wgsl();
     s += &GpuPrimitive::wgsl();
     s += &GpuVertex::wgsl();
+    s += &GpuShadowView::wgsl();
     s + "// ---- end of generated text ----\n"
 }
 
@@ -121,6 +124,7 @@ mod tests {
     use super::*;
     use crate::raster::{GpuFrame, GpuPrimitive, GpuVertex};
     use crate::shading::{GpuLight, GpuMaterial};
+    use crate::shadow::GpuShadowView;
 
     fn check<T: GpuStruct>(module: &naga::Module) {
         let (_, ty) = module
@@ -146,6 +150,7 @@ mod tests {
         check::<GpuFrame>(&module);
         check::<GpuPrimitive>(&module);
         check::<GpuVertex>(&module);
+        check::<GpuShadowView>(&module);
     }
 
     #[test]

@@ -25,6 +25,7 @@ use crate::context::{Gpu, GpuError};
 use crate::shading::{convention_id, GpuLight, GpuMaterial};
 
 pub const RASTER_WGSL: &str = include_str!("raster.wgsl");
+pub const SCENE_WGSL: &str = include_str!("scene.wgsl");
 pub const RESOLVE_WGSL: &str = include_str!("resolve.wgsl");
 
 /// The offscreen colour target: linear radiance in f32 (no quantisation before tone mapping).
@@ -37,6 +38,12 @@ crate::gpu_consts! { wgsl_consts;
     PRIM_SPHERE: u32 = 0;
     PRIM_PLANE: u32 = 1;
     PRIM_QUAD: u32 = 2;
+    /// GpuFrame.flags: which terms are drawn (the viewer's toggles; all set for renders)
+    FLAG_AMBIENT: u32 = 1;
+    FLAG_DIFFUSE: u32 = 2;
+    FLAG_SPECULAR: u32 = 4;
+    FLAG_SHADOWS: u32 = 8;
+    FLAGS_ALL: u32 = 15;
 }
 
 crate::gpu_struct! {
@@ -67,6 +74,13 @@ crate::gpu_struct! {
         /// radiance of rays that hit nothing, W/(m²·sr)
         pub background: [f32; 3],
         pub n_prims: u32,
+        /// mirror recursion depth
+        pub max_depth: u32,
+        /// a length that sizes the scene (World::scale), for ray-origin offsets
+        pub scale: f32,
+        /// FLAG_*
+        pub flags: u32,
+        pub _pad0: u32,
     }
 }
 
@@ -125,6 +139,7 @@ pub struct SceneData {
     pub lights: Vec<GpuLight>,
     pub prims: Vec<GpuPrimitive>,
     pub vertices: Vec<GpuVertex>,
+    pub shadow_views: Vec<crate::shadow::GpuShadowView>,
 }
 
 /// The near-plane distance: 1e-5 of the scene's size (reverse-Z f32 depth keeps ~2^-23
@@ -141,6 +156,21 @@ fn near_plane(scene: &Scene) -> f32 {
     }
 }
 
+/// World::scale of the CPU engine: the larger of the bounds' radius and the camera's distance
+/// from their centre (1 without finite geometry).
+fn world_scale(scene: &Scene) -> f32 {
+    let mut scale = 1.0f32;
+    if let Some((lo, hi)) = scene.finite_bounds() {
+        let c = 0.5 * (lo + hi);
+        scale = (0.5 * (hi - lo).length()).max((scene.camera.position - c).length());
+    }
+    if scale.is_finite() && scale > 0.0 {
+        scale
+    } else {
+        1.0
+    }
+}
+
 impl SceneData {
     pub fn new(scene: &Scene) -> SceneData {
         let (w, h) = (scene.render.width, scene.render.height);
@@ -148,7 +178,8 @@ impl SceneData {
         let near = near_plane(scene);
         let e_a = illum_core::ambient::irradiance(scene);
         let materials: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
-        let lights: Vec<GpuLight> = scene.lights.iter().map(GpuLight::from).collect();
+        let mut lights: Vec<GpuLight> = scene.lights.iter().map(GpuLight::from).collect();
+        let shadow_views = crate::shadow::shadow_views(scene, &mut lights);
         let mut prims = Vec::new();
         let mut vertices = Vec::new();
         for o in &scene.objects {
@@ -208,8 +239,12 @@ impl SceneData {
             n_lights: lights.len() as u32,
             background: scene.render.background.into(),
             n_prims: prims.len() as u32,
+            max_depth: scene.render.max_depth,
+            scale: world_scale(scene),
+            flags: FLAGS_ALL,
+            _pad0: 0,
         };
-        SceneData { frame, materials, lights, prims, vertices }
+        SceneData { frame, materials, lights, prims, vertices, shadow_views }
     }
 }
 
@@ -224,9 +259,23 @@ fn storage<T: bytemuck::Pod + Default>(device: &wgpu::Device, label: &str, items
     })
 }
 
+/// The WGSL text of the forward pass: prelude, shading twins, scene, shadow lookup, raster.
+pub fn raster_source() -> String {
+    [crate::layout::prelude().as_str(), crate::shading::SHADING_WGSL, SCENE_WGSL, crate::shadow::LOOKUP_WGSL, RASTER_WGSL].join("\n")
+}
+
+/// The WGSL text of the shadow pass: prelude, shading twins, scene, shadow pass.
+pub fn shadow_source() -> String {
+    [crate::layout::prelude().as_str(), crate::shading::SHADING_WGSL, SCENE_WGSL, crate::shadow::SHADOW_WGSL].join("\n")
+}
+
 /// Compiles `prelude + shading.wgsl + source` into a module.
 pub fn shader_module(device: &wgpu::Device, label: &str, source: &str) -> wgpu::ShaderModule {
     let text = format!("{}\n{}\n{}", crate::layout::prelude(), crate::shading::SHADING_WGSL, source);
+    module_from(device, label, text)
+}
+
+fn module_from(device: &wgpu::Device, label: &str, text: String) -> wgpu::ShaderModule {
     device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(text.into()) })
 }
 
@@ -238,6 +287,9 @@ pub struct Raster<'g> {
     pub samples: u32,
     background: Vec3,
     bind_group: wgpu::BindGroup,
+    frame_buf: wgpu::Buffer,
+    pub frame: GpuFrame,
+    shadows: Shadows,
     proxy_pipeline: wgpu::RenderPipeline,
     mesh_pipeline: wgpu::RenderPipeline,
     resolve: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
@@ -307,12 +359,13 @@ impl<'g> Raster<'g> {
                 wgpu::BindGroupEntry { binding: 3, resource: prims.as_entire_binding() },
             ],
         });
+        let shadows = Shadows::new(device, &layout, &data);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
-            bind_group_layouts: &[Some(&layout)],
+            bind_group_layouts: &[Some(&layout), Some(&shadows.lookup_layout)],
             immediate_size: 0,
         });
-        let module = shader_module(device, "raster.wgsl", RASTER_WGSL);
+        let module = module_from(device, "raster.wgsl", raster_source());
         let depth_stencil = Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
             depth_write_enabled: Some(true),
@@ -444,6 +497,9 @@ impl<'g> Raster<'g> {
             samples,
             background: scene.render.background,
             bind_group,
+            frame_buf,
+            frame: data.frame,
+            shadows,
             proxy_pipeline,
             mesh_pipeline,
             resolve,
@@ -458,6 +514,9 @@ impl<'g> Raster<'g> {
     /// Records and submits one frame into the HDR target; returns at once.
     pub fn draw(&self) -> wgpu::SubmissionIndex {
         let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+        if self.frame.flags & FLAG_SHADOWS != 0 {
+            self.shadows.record(&mut enc, &self.bind_group, self.vertex_buffer.as_ref(), self.n_prims);
+        }
         {
             let bg = self.background;
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -481,6 +540,7 @@ impl<'g> Raster<'g> {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &self.bind_group, &[]);
+            pass.set_bind_group(1, &self.shadows.lookup_bind_group, &[]);
             if let Some((vb, n)) = &self.vertex_buffer {
                 pass.set_pipeline(&self.mesh_pipeline);
                 pass.set_vertex_buffer(0, vb.slice(..));
@@ -511,6 +571,12 @@ impl<'g> Raster<'g> {
             pass.draw(0..3, 0..1);
         }
         self.gpu.queue.submit([enc.finish()])
+    }
+
+    /// Uploads a changed `frame` (e.g. its term `flags`) for the next draw.
+    pub fn update_frame(&mut self, frame: GpuFrame) {
+        self.frame = frame;
+        self.gpu.queue.write_buffer(&self.frame_buf, 0, bytemuck::bytes_of(&frame));
     }
 
     /// Waits until the GPU has finished all submitted work.
@@ -603,6 +669,194 @@ mod tests {
             assert!((x - px).abs() < 1e-3 && (y - py).abs() < 1e-3, "({px}, {py}) → ({x}, {y})");
             let z = (p - f.origin).dot(f.forward);
             assert!((c.z / c.w - 0.01 / z).abs() < 1e-6);
+        }
+    }
+}
+
+/// The shadow-map array, its per-layer views and pipelines, and the lookup's bind group.
+struct Shadows {
+    layers: Vec<wgpu::TextureView>,
+    view_bind_group: wgpu::BindGroup,
+    /// Byte stride of the per-layer GpuShadowView uniforms (the dynamic-offset alignment).
+    stride: u32,
+    mesh_pipeline: wgpu::RenderPipeline,
+    proxy_pipeline: wgpu::RenderPipeline,
+    lookup_layout: wgpu::BindGroupLayout,
+    lookup_bind_group: wgpu::BindGroup,
+}
+
+impl Shadows {
+    fn new(device: &wgpu::Device, scene_layout: &wgpu::BindGroupLayout, data: &SceneData) -> Shadows {
+        use crate::shadow::{GpuShadowView, SHADOW_RES};
+        let n = data.shadow_views.len() as u32;
+        let tex = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("shadow maps"),
+            size: wgpu::Extent3d { width: SHADOW_RES, height: SHADOW_RES, depth_or_array_layers: n.max(1) },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let layers = (0..n)
+            .map(|i| {
+                tex.create_view(&wgpu::TextureViewDescriptor {
+                    dimension: Some(wgpu::TextureViewDimension::D2),
+                    base_array_layer: i,
+                    array_layer_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let array_view = tex.create_view(&wgpu::TextureViewDescriptor { dimension: Some(wgpu::TextureViewDimension::D2Array), ..Default::default() });
+        // GreaterEqual: with reverse Z a receiver is lit where its depth ≥ the nearest occluder's.
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("shadow compare"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            compare: Some(wgpu::CompareFunction::GreaterEqual),
+            ..Default::default()
+        });
+        let views_buf = storage(device, "shadow views", &data.shadow_views);
+        let lookup_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow lookup"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2Array,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only: true }, has_dynamic_offset: false, min_binding_size: None },
+                    count: None,
+                },
+            ],
+        });
+        let lookup_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shadow lookup"),
+            layout: &lookup_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&array_view) },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
+                wgpu::BindGroupEntry { binding: 2, resource: views_buf.as_entire_binding() },
+            ],
+        });
+
+        // One GpuShadowView per layer in a uniform buffer, bound at a dynamic offset.
+        let view_size = std::mem::size_of::<GpuShadowView>() as u32;
+        let stride = view_size.div_ceil(device.limits().min_uniform_buffer_offset_alignment) * device.limits().min_uniform_buffer_offset_alignment;
+        let mut bytes = vec![0u8; (stride * n.max(1)) as usize];
+        for (i, v) in data.shadow_views.iter().enumerate() {
+            let o = i * stride as usize;
+            bytes[o..o + view_size as usize].copy_from_slice(bytemuck::bytes_of(v));
+        }
+        let view_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("shadow view"), contents: &bytes, usage: wgpu::BufferUsages::UNIFORM });
+        let view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow view"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: true, min_binding_size: wgpu::BufferSize::new(view_size as u64) },
+                count: None,
+            }],
+        });
+        let view_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shadow view"),
+            layout: &view_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &view_buf, offset: 0, size: wgpu::BufferSize::new(view_size as u64) }),
+            }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("shadow"),
+            bind_group_layouts: &[Some(scene_layout), Some(&view_layout)],
+            immediate_size: 0,
+        });
+        let module = module_from(device, "shadow.wgsl", shadow_source());
+        let depth_stencil = Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Greater),
+            stencil: Default::default(),
+            bias: Default::default(),
+        });
+        let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
+        let position = [wgpu::VertexAttribute { format: wgpu::VertexFormat::Float32x3, offset: std::mem::offset_of!(GpuVertex, position) as u64, shader_location: 0 }];
+        let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("shadow mesh"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_shadow_mesh"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<GpuVertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &position,
+                })],
+            },
+            primitive,
+            depth_stencil: depth_stencil.clone(),
+            multisample: Default::default(),
+            fragment: None,
+            multiview_mask: None,
+            cache: None,
+        });
+        let proxy_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("shadow proxy"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_shadow_proxy"), compilation_options: Default::default(), buffers: &[] },
+            primitive,
+            depth_stencil,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState { module: &module, entry_point: Some("fs_shadow_proxy"), compilation_options: Default::default(), targets: &[] }),
+            multiview_mask: None,
+            cache: None,
+        });
+        Shadows { layers, view_bind_group, stride, mesh_pipeline, proxy_pipeline, lookup_layout, lookup_bind_group }
+    }
+
+    /// Renders every shadow-map layer.
+    fn record(&self, enc: &mut wgpu::CommandEncoder, scene: &wgpu::BindGroup, vertices: Option<&(wgpu::Buffer, u32)>, n_prims: u32) {
+        for (i, layer) in self.layers.iter().enumerate() {
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("shadow"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: layer,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, scene, &[]);
+            pass.set_bind_group(1, &self.view_bind_group, &[i as u32 * self.stride]);
+            if let Some((vb, n)) = vertices {
+                pass.set_pipeline(&self.mesh_pipeline);
+                pass.set_vertex_buffer(0, vb.slice(..));
+                pass.draw(0..*n, 0..1);
+            }
+            if n_prims > 0 {
+                pass.set_pipeline(&self.proxy_pipeline);
+                pass.draw(0..PROXY_VERTICES, 0..n_prims);
+            }
         }
     }
 }

@@ -298,7 +298,8 @@ fn every_shader_validates_with_naga() {
     // Each module the engine compiles, as wgpu would receive it.
     let prelude = crate::layout::prelude();
     let sources = [
-        ("raster.wgsl", format!("{prelude}\n{SHADING_WGSL}\n{}", crate::raster::RASTER_WGSL)),
+        ("raster.wgsl", crate::raster::raster_source()),
+        ("shadow.wgsl", crate::raster::shadow_source()),
         ("resolve.wgsl", crate::raster::RESOLVE_WGSL.to_string()),
         ("kernel", format!("{prelude}\n{SHADING_WGSL}\n{}\n{KERNEL_WGSL}", KernelCase::wgsl())),
     ];

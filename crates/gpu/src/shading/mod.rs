@@ -78,6 +78,12 @@ crate::gpu_struct! {
         pub inner: f32,
         /// 1: shadows are cast towards this light; 0: S = 1
         pub shadows: u32,
+        /// first layer of its shadow views in the shadow-map array
+        pub shadow_layer: u32,
+        /// 0 (no shadow map), 1 (one view) or 6 (a cube)
+        pub shadow_count: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
     }
 }
 

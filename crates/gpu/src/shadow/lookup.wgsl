@@ -1,0 +1,64 @@
+// Shadow-map lookup: S_i for a shading point, with normal-offset bias and 3×3 PCF.
+//
+// Symbol table:
+//   p, ng        shading point and its geometric normal (turned to the viewer)
+//   l            unit vector towards the light
+//   footprint    world size of one shadow texel at p (scene units)
+//   ref_depth    p's depth in the light's view (reverse Z: larger is nearer the light)
+//   S            fraction of the 3×3 PCF taps (each a 2×2 bilinear comparison) that see p
+
+@group(1) @binding(0) var shadow_maps: texture_depth_2d_array;
+@group(1) @binding(1) var shadow_sampler: sampler_comparison;
+@group(1) @binding(2) var<storage, read> shadow_views: array<GpuShadowView>;
+
+fn shadow_visibility(light: GpuLight, p: vec3<f32>, ng: vec3<f32>, l: vec3<f32>) -> f32 {
+    if light.shadow_count == 0u {
+        return 1.0;
+    }
+    var layer = light.shadow_layer;
+    if light.shadow_count == 6u {
+        // Cube faces in the order +X, −X, +Y, −Y, +Z, −Z; the face of the major axis.
+        let d = p - light.position;
+        let a = abs(d);
+        if a.x >= a.y && a.x >= a.z {
+            layer += select(1u, 0u, d.x > 0.0);
+        } else if a.y >= a.z {
+            layer += select(3u, 2u, d.y > 0.0);
+        } else {
+            layer += select(5u, 4u, d.z > 0.0);
+        }
+    }
+    let view = shadow_views[layer];
+    var footprint = view.texel;
+    if view.ortho == 0u {
+        footprint *= max(dot(p - view.eye, view.forward), 0.0);
+    }
+    // Normal offset: move p towards the light's side of its surface by SHADOW_NORMAL_OFFSET
+    // texel footprints, past the depth the map stored for the surface itself (acne), yet far
+    // less than any occluder's distance (peter-panning stays under a texel).
+    var nl = ng;
+    if dot(ng, l) < 0.0 {
+        nl = -ng;
+    }
+    let po = p + nl * (SHADOW_NORMAL_OFFSET * footprint);
+    let c = view.clip_from_world * vec4<f32>(po, 1.0);
+    if c.w <= 0.0 {
+        return 1.0;
+    }
+    let ndc = c.xyz / c.w;
+    if abs(ndc.x) > 1.0 || abs(ndc.y) > 1.0 || ndc.z > 1.0 {
+        // Outside the light's view: no occluder was drawn there.
+        return 1.0;
+    }
+    let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+    // SHADOW_DEPTH_BIAS (relative) covers the f32 rounding of the two depth computations.
+    let ref_depth = max(ndc.z, 0.0) * (1.0 + SHADOW_DEPTH_BIAS);
+    var sum = 0.0;
+    for (var dy = -1; dy <= 1; dy++) {
+        for (var dx = -1; dx <= 1; dx++) {
+            let off = vec2<f32>(f32(dx), f32(dy)) / view.size;
+            sum += textureSampleCompareLevel(shadow_maps, shadow_sampler, uv + off, i32(layer), ref_depth);
+        }
+    }
+    return sum / 9.0;
+}
