@@ -21,12 +21,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t = Instant::now();
     let raster = illum_gpu::render(&scene)?;
     let tr = t.elapsed().as_secs_f64();
-    illum_core::image::save(&raster.image, std::path::Path::new(&format!("{prefix}-raster.png")), r.exposure, r.tonemap)?;
+    illum_core::image::save(
+        &raster.image,
+        std::path::Path::new(&format!("{prefix}-raster.png")),
+        r.exposure,
+        r.tonemap,
+    )?;
     let t = Instant::now();
     let world = illum_cpu::World::new(&scene);
     let trace = illum_cpu::render(&scene, &world, &Default::default())?;
     let tt = t.elapsed().as_secs_f64();
     illum_core::image::save(&trace.image, std::path::Path::new(&format!("{prefix}-trace.png")), r.exposure, r.tonemap)?;
-    println!("{which} {}×{} {} spp: raster {tr:.3} s on {}, trace {tt:.3} s", r.width, r.height, r.samples, raster.adapter);
+    println!(
+        "{which} {}×{} {} spp: raster {tr:.3} s on {}, trace {tt:.3} s",
+        r.width, r.height, r.samples, raster.adapter
+    );
     Ok(())
 }

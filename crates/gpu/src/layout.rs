@@ -137,7 +137,15 @@ mod tests {
         assert_eq!(members.len(), fields.len(), "{}", T::NAME);
         for (m, f) in members.iter().zip(&fields) {
             assert_eq!(m.name.as_deref(), Some(f.name));
-            assert_eq!(m.offset as usize, f.offset, "{}.{}: WGSL offset {} vs Rust {}", T::NAME, f.name, m.offset, f.offset);
+            assert_eq!(
+                m.offset as usize,
+                f.offset,
+                "{}.{}: WGSL offset {} vs Rust {}",
+                T::NAME,
+                f.name,
+                m.offset,
+                f.offset
+            );
         }
         assert_eq!(*span as usize, std::mem::size_of::<T>(), "{}: WGSL size vs Rust size", T::NAME);
     }

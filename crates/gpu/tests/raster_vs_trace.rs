@@ -25,8 +25,8 @@ fn compare(name: &str, scene: &Scene, gpu: &illum_gpu::Gpu) -> (f64, f32, f64) {
     let mask = edge_mask(scene, &world, &trace);
     let (mut ok, mut n, mut worst) = (0usize, 0usize, 0f32);
     let mut diff = Image::new(scene.render.width, scene.render.height);
-    for i in 0..trace.pixels.len() {
-        if mask[i] {
+    for (i, &masked) in mask.iter().enumerate() {
+        if masked {
             diff.pixels[i] = Vec3::splat(0.2);
             continue;
         }
@@ -42,13 +42,27 @@ fn compare(name: &str, scene: &Scene, gpu: &illum_gpu::Gpu) -> (f64, f32, f64) {
     }
     if std::env::var("ILLUM_DUMP").is_ok() {
         let dir = std::env::temp_dir();
-        let _ = illum_core::image::save(&trace, &dir.join(format!("{name}-trace.png")), scene.render.exposure, scene.render.tonemap);
+        let _ = illum_core::image::save(
+            &trace,
+            &dir.join(format!("{name}-trace.png")),
+            scene.render.exposure,
+            scene.render.tonemap,
+        );
         let _ = illum_core::image::save(&diff, &dir.join(format!("{name}-diff.png")), 0.0, scene.render.tonemap);
-        let _ = illum_core::image::save(&raster, &dir.join(format!("{name}-raster.png")), scene.render.exposure, scene.render.tonemap);
+        let _ = illum_core::image::save(
+            &raster,
+            &dir.join(format!("{name}-raster.png")),
+            scene.render.exposure,
+            scene.render.tonemap,
+        );
     }
     let masked = mask.iter().filter(|&&m| m).count() as f64 / mask.len() as f64;
     let frac = ok as f64 / n.max(1) as f64;
-    eprintln!("{name}: {:.3} % of {n} unmasked pixels within 1e-3 (worst {worst:e}); {:.2} % masked", 100.0 * frac, 100.0 * masked);
+    eprintln!(
+        "{name}: {:.3} % of {n} unmasked pixels within 1e-3 (worst {worst:e}); {:.2} % masked",
+        100.0 * frac,
+        100.0 * masked
+    );
     (frac, worst, masked)
 }
 

@@ -13,7 +13,11 @@ mod common;
 use common::{edge_mask, prepare};
 
 fn shadowed(on: &Image, off: &Image) -> Vec<bool> {
-    on.pixels.iter().zip(&off.pixels).map(|(a, b)| b.max_element() > 1e-6 && a.max_element() < 0.5 * b.max_element()).collect()
+    on.pixels
+        .iter()
+        .zip(&off.pixels)
+        .map(|(a, b)| b.max_element() > 1e-6 && a.max_element() < 0.5 * b.max_element())
+        .collect()
 }
 
 fn raster(gpu: &illum_gpu::Gpu, s: &Scene) -> Image {
@@ -64,7 +68,10 @@ fn check(name: &str, base: Scene) {
                 }
             }
         }
-        eprintln!("{name} light {i} ({}): {shadowed_px} shadowed pixels; {band} differ within the band, {bad} outside", base.lights[i].type_name());
+        eprintln!(
+            "{name} light {i} ({}): {shadowed_px} shadowed pixels; {band} differ within the band, {bad} outside",
+            base.lights[i].type_name()
+        );
         assert_eq!(bad, 0, "{name} light {i}: {bad} pixels disagree outside the 2-pixel band");
     }
 }

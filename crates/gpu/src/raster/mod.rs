@@ -30,9 +30,9 @@ pub const RESOLVE_WGSL: &str = include_str!("resolve.wgsl");
 
 /// The offscreen colour target: linear radiance in f32 (no quantisation before tone mapping).
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+pub(crate) const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Vertices per analytic primitive instance: the 12 triangles of a sphere's bounding cube.
-const PROXY_VERTICES: u32 = 36;
+pub(crate) const PROXY_VERTICES: u32 = 36;
 
 crate::gpu_consts! { wgsl_consts;
     PRIM_SPHERE: u32 = 0;
@@ -249,7 +249,7 @@ impl SceneData {
 }
 
 /// A storage buffer of `items`, never empty (wgpu rejects zero-sized bindings).
-fn storage<T: bytemuck::Pod + Default>(device: &wgpu::Device, label: &str, items: &[T]) -> wgpu::Buffer {
+pub(crate) fn storage<T: bytemuck::Pod + Default>(device: &wgpu::Device, label: &str, items: &[T]) -> wgpu::Buffer {
     let one = [T::default()];
     let data: &[T] = if items.is_empty() { &one } else { items };
     device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -261,7 +261,14 @@ fn storage<T: bytemuck::Pod + Default>(device: &wgpu::Device, label: &str, items
 
 /// The WGSL text of the forward pass: prelude, shading twins, scene, shadow lookup, raster.
 pub fn raster_source() -> String {
-    [crate::layout::prelude().as_str(), crate::shading::SHADING_WGSL, SCENE_WGSL, crate::shadow::LOOKUP_WGSL, RASTER_WGSL].join("\n")
+    [
+        crate::layout::prelude().as_str(),
+        crate::shading::SHADING_WGSL,
+        SCENE_WGSL,
+        crate::shadow::LOOKUP_WGSL,
+        RASTER_WGSL,
+    ]
+    .join("\n")
 }
 
 /// The WGSL text of the shadow pass: prelude, shading twins, scene, shadow pass.
@@ -275,8 +282,11 @@ pub fn shader_module(device: &wgpu::Device, label: &str, source: &str) -> wgpu::
     module_from(device, label, text)
 }
 
-fn module_from(device: &wgpu::Device, label: &str, text: String) -> wgpu::ShaderModule {
-    device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(text.into()) })
+pub(crate) fn module_from(device: &wgpu::Device, label: &str, text: String) -> wgpu::ShaderModule {
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(text.into()),
+    })
 }
 
 /// A scene uploaded to the GPU with its pipelines, ready to draw frames.
@@ -289,7 +299,7 @@ pub struct Raster<'g> {
     bind_group: wgpu::BindGroup,
     frame_buf: wgpu::Buffer,
     pub frame: GpuFrame,
-    shadows: Shadows,
+    shadows: crate::shadow::ShadowPass,
     proxy_pipeline: wgpu::RenderPipeline,
     mesh_pipeline: wgpu::RenderPipeline,
     resolve: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
@@ -332,7 +342,11 @@ impl<'g> Raster<'g> {
         let storage_entry = |binding| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: vis,
-            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only: true }, has_dynamic_offset: false, min_binding_size: None },
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only: true },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
             count: None,
         };
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -341,7 +355,11 @@ impl<'g> Raster<'g> {
                 wgpu::BindGroupLayoutEntry {
                     binding: 0,
                     visibility: vis,
-                    ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
                     count: None,
                 },
                 storage_entry(1),
@@ -359,7 +377,7 @@ impl<'g> Raster<'g> {
                 wgpu::BindGroupEntry { binding: 3, resource: prims.as_entire_binding() },
             ],
         });
-        let shadows = Shadows::new(device, &layout, &data);
+        let shadows = crate::shadow::ShadowPass::new(device, &layout, &data);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
             bind_group_layouts: &[Some(&layout), Some(&shadows.lookup_layout)],
@@ -374,12 +392,18 @@ impl<'g> Raster<'g> {
             bias: Default::default(),
         });
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
-        let targets = [Some(wgpu::ColorTargetState { format: HDR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL })];
+        let targets =
+            [Some(wgpu::ColorTargetState { format: HDR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL })];
         let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
         let proxy_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("proxy"),
             layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_proxy"), compilation_options: Default::default(), buffers: &[] },
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_proxy"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
             primitive,
             depth_stencil: depth_stencil.clone(),
             multisample,
@@ -393,7 +417,8 @@ impl<'g> Raster<'g> {
             cache: None,
         });
         // Offsets from the Rust struct (it has padding, so vertex_attr_array!'s packing is wrong).
-        let attr = |shader_location, format, offset| wgpu::VertexAttribute { format, offset: offset as u64, shader_location };
+        let attr =
+            |shader_location, format, offset| wgpu::VertexAttribute { format, offset: offset as u64, shader_location };
         let attrs = [
             attr(0, wgpu::VertexFormat::Float32x3, std::mem::offset_of!(GpuVertex, position)),
             attr(1, wgpu::VertexFormat::Uint32, std::mem::offset_of!(GpuVertex, material)),
@@ -416,7 +441,12 @@ impl<'g> Raster<'g> {
             primitive,
             depth_stencil,
             multisample,
-            fragment: Some(wgpu::FragmentState { module: &module, entry_point: Some("fs_mesh"), compilation_options: Default::default(), targets: &targets }),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_mesh"),
+                compilation_options: Default::default(),
+                targets: &targets,
+            }),
             multiview_mask: None,
             cache: None,
         });
@@ -443,7 +473,12 @@ impl<'g> Raster<'g> {
             })
         };
         let att = wgpu::TextureUsages::RENDER_ATTACHMENT;
-        let ms_color_tex = texture("hdr", HDR_FORMAT, samples, att | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC);
+        let ms_color_tex = texture(
+            "hdr",
+            HDR_FORMAT,
+            samples,
+            att | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+        );
         let depth = texture("depth", DEPTH_FORMAT, samples, att).create_view(&Default::default());
         let ms_color = ms_color_tex.create_view(&Default::default());
         let (resolved, resolve) = if samples > 1 {
@@ -468,7 +503,10 @@ impl<'g> Raster<'g> {
             let rbg = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("resolve"),
                 layout: &rlayout,
-                entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&ms_color) }],
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&ms_color),
+                }],
             });
             let rpl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("resolve"),
@@ -478,11 +516,21 @@ impl<'g> Raster<'g> {
             let pipe = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("resolve"),
                 layout: Some(&rpl),
-                vertex: wgpu::VertexState { module: &rmod, entry_point: Some("vs_fullscreen"), compilation_options: Default::default(), buffers: &[] },
+                vertex: wgpu::VertexState {
+                    module: &rmod,
+                    entry_point: Some("vs_fullscreen"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
                 primitive: Default::default(),
                 depth_stencil: None,
                 multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState { module: &rmod, entry_point: Some("fs_resolve"), compilation_options: Default::default(), targets: &targets }),
+                fragment: Some(wgpu::FragmentState {
+                    module: &rmod,
+                    entry_point: Some("fs_resolve"),
+                    compilation_options: Default::default(),
+                    targets: &targets,
+                }),
                 multiview_mask: None,
                 cache: None,
             });
@@ -526,7 +574,12 @@ impl<'g> Raster<'g> {
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color { r: bg.x as f64, g: bg.y as f64, b: bg.z as f64, a: 1.0 }),
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: bg.x as f64,
+                            g: bg.y as f64,
+                            b: bg.z as f64,
+                            a: 1.0,
+                        }),
                         store: wgpu::StoreOp::Store,
                     },
                 })],
@@ -559,7 +612,10 @@ impl<'g> Raster<'g> {
                     view: &view,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })],
                 depth_stencil_attachment: None,
                 timestamp_writes: None,
@@ -581,7 +637,11 @@ impl<'g> Raster<'g> {
 
     /// Waits until the GPU has finished all submitted work.
     pub fn wait(&self) -> Result<(), GpuError> {
-        self.gpu.device.poll(wgpu::PollType::wait_indefinitely()).map(|_| ()).map_err(|e| GpuError::Device(e.to_string()))
+        self.gpu
+            .device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| GpuError::Device(e.to_string()))
     }
 
     /// Draws one frame and reads it back as linear radiance.
@@ -658,7 +718,12 @@ mod tests {
 
     #[test]
     fn clip_from_world_projects_to_the_cpu_cameras_pixels() {
-        let cam = Camera { position: Vec3::new(0.3, 1.0, 5.0), look_at: Vec3::new(0.1, 0.2, 0.0), up: Vec3::Y, fov_deg: 40.0 };
+        let cam = Camera {
+            position: Vec3::new(0.3, 1.0, 5.0),
+            look_at: Vec3::new(0.1, 0.2, 0.0),
+            up: Vec3::Y,
+            fov_deg: 40.0,
+        };
         let f = cam.frame(320, 180);
         let m = clip_from_world(&f, 0.01);
         for (px, py, t) in [(0.5f32, 0.5f32, 2.0f32), (160.0, 90.0, 7.0), (319.5, 10.5, 30.0), (42.5, 177.5, 0.5)] {
@@ -669,194 +734,6 @@ mod tests {
             assert!((x - px).abs() < 1e-3 && (y - py).abs() < 1e-3, "({px}, {py}) → ({x}, {y})");
             let z = (p - f.origin).dot(f.forward);
             assert!((c.z / c.w - 0.01 / z).abs() < 1e-6);
-        }
-    }
-}
-
-/// The shadow-map array, its per-layer views and pipelines, and the lookup's bind group.
-struct Shadows {
-    layers: Vec<wgpu::TextureView>,
-    view_bind_group: wgpu::BindGroup,
-    /// Byte stride of the per-layer GpuShadowView uniforms (the dynamic-offset alignment).
-    stride: u32,
-    mesh_pipeline: wgpu::RenderPipeline,
-    proxy_pipeline: wgpu::RenderPipeline,
-    lookup_layout: wgpu::BindGroupLayout,
-    lookup_bind_group: wgpu::BindGroup,
-}
-
-impl Shadows {
-    fn new(device: &wgpu::Device, scene_layout: &wgpu::BindGroupLayout, data: &SceneData) -> Shadows {
-        use crate::shadow::{GpuShadowView, SHADOW_RES};
-        let n = data.shadow_views.len() as u32;
-        let tex = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("shadow maps"),
-            size: wgpu::Extent3d { width: SHADOW_RES, height: SHADOW_RES, depth_or_array_layers: n.max(1) },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let layers = (0..n)
-            .map(|i| {
-                tex.create_view(&wgpu::TextureViewDescriptor {
-                    dimension: Some(wgpu::TextureViewDimension::D2),
-                    base_array_layer: i,
-                    array_layer_count: Some(1),
-                    ..Default::default()
-                })
-            })
-            .collect();
-        let array_view = tex.create_view(&wgpu::TextureViewDescriptor { dimension: Some(wgpu::TextureViewDimension::D2Array), ..Default::default() });
-        // GreaterEqual: with reverse Z a receiver is lit where its depth ≥ the nearest occluder's.
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("shadow compare"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            compare: Some(wgpu::CompareFunction::GreaterEqual),
-            ..Default::default()
-        });
-        let views_buf = storage(device, "shadow views", &data.shadow_views);
-        let lookup_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("shadow lookup"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Depth,
-                        view_dimension: wgpu::TextureViewDimension::D2Array,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only: true }, has_dynamic_offset: false, min_binding_size: None },
-                    count: None,
-                },
-            ],
-        });
-        let lookup_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("shadow lookup"),
-            layout: &lookup_layout,
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&array_view) },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
-                wgpu::BindGroupEntry { binding: 2, resource: views_buf.as_entire_binding() },
-            ],
-        });
-
-        // One GpuShadowView per layer in a uniform buffer, bound at a dynamic offset.
-        let view_size = std::mem::size_of::<GpuShadowView>() as u32;
-        let stride = view_size.div_ceil(device.limits().min_uniform_buffer_offset_alignment) * device.limits().min_uniform_buffer_offset_alignment;
-        let mut bytes = vec![0u8; (stride * n.max(1)) as usize];
-        for (i, v) in data.shadow_views.iter().enumerate() {
-            let o = i * stride as usize;
-            bytes[o..o + view_size as usize].copy_from_slice(bytemuck::bytes_of(v));
-        }
-        let view_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("shadow view"), contents: &bytes, usage: wgpu::BufferUsages::UNIFORM });
-        let view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("shadow view"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: true, min_binding_size: wgpu::BufferSize::new(view_size as u64) },
-                count: None,
-            }],
-        });
-        let view_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("shadow view"),
-            layout: &view_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &view_buf, offset: 0, size: wgpu::BufferSize::new(view_size as u64) }),
-            }],
-        });
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("shadow"),
-            bind_group_layouts: &[Some(scene_layout), Some(&view_layout)],
-            immediate_size: 0,
-        });
-        let module = module_from(device, "shadow.wgsl", shadow_source());
-        let depth_stencil = Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Greater),
-            stencil: Default::default(),
-            bias: Default::default(),
-        });
-        let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
-        let position = [wgpu::VertexAttribute { format: wgpu::VertexFormat::Float32x3, offset: std::mem::offset_of!(GpuVertex, position) as u64, shader_location: 0 }];
-        let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("shadow mesh"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_shadow_mesh"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<GpuVertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &position,
-                })],
-            },
-            primitive,
-            depth_stencil: depth_stencil.clone(),
-            multisample: Default::default(),
-            fragment: None,
-            multiview_mask: None,
-            cache: None,
-        });
-        let proxy_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("shadow proxy"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_shadow_proxy"), compilation_options: Default::default(), buffers: &[] },
-            primitive,
-            depth_stencil,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState { module: &module, entry_point: Some("fs_shadow_proxy"), compilation_options: Default::default(), targets: &[] }),
-            multiview_mask: None,
-            cache: None,
-        });
-        Shadows { layers, view_bind_group, stride, mesh_pipeline, proxy_pipeline, lookup_layout, lookup_bind_group }
-    }
-
-    /// Renders every shadow-map layer.
-    fn record(&self, enc: &mut wgpu::CommandEncoder, scene: &wgpu::BindGroup, vertices: Option<&(wgpu::Buffer, u32)>, n_prims: u32) {
-        for (i, layer) in self.layers.iter().enumerate() {
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("shadow"),
-                color_attachments: &[],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: layer,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_bind_group(0, scene, &[]);
-            pass.set_bind_group(1, &self.view_bind_group, &[i as u32 * self.stride]);
-            if let Some((vb, n)) = vertices {
-                pass.set_pipeline(&self.mesh_pipeline);
-                pass.set_vertex_buffer(0, vb.slice(..));
-                pass.draw(0..*n, 0..1);
-            }
-            if n_prims > 0 {
-                pass.set_pipeline(&self.proxy_pipeline);
-                pass.draw(0..PROXY_VERTICES, 0..n_prims);
-            }
         }
     }
 }

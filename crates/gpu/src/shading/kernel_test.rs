@@ -120,10 +120,10 @@ fn table() -> Vec<KernelCase> {
         (n_z, dir(30.0, 0.0), dir(30.0, 180.0)), // V = R exactly in the plane
         (n_z, dir(30.0, 0.0), dir(32.0, 175.0)), // near R
         (n_z, dir(60.0, 10.0), dir(10.0, 200.0)),
-        (n_z, dir(89.9, 0.0), dir(89.9, 180.0)), // grazing both
-        (n_z, dir(90.0, 0.0), Vec3::Z),         // L in the tangent plane
-        (n_z, dir(110.0, 0.0), Vec3::Z),        // back-facing L
-        (n_z, dir(40.0, 0.0), dir(120.0, 90.0)), // back-facing V
+        (n_z, dir(89.9, 0.0), dir(89.9, 180.0)),  // grazing both
+        (n_z, dir(90.0, 0.0), Vec3::Z),           // L in the tangent plane
+        (n_z, dir(110.0, 0.0), Vec3::Z),          // back-facing L
+        (n_z, dir(40.0, 0.0), dir(120.0, 90.0)),  // back-facing V
         (n_z, dir(45.0, 0.0), dir(135.0, 180.0)), // V = −L: H undefined
         (n_tilt, dir(35.0, 30.0), dir(25.0, 250.0)),
     ];
@@ -204,7 +204,9 @@ fn kappa(k: usize, c: &KernelCase) -> f32 {
         5 if c.falloff == FALLOFF_WARN => 2.0 * c.exponent.max(1.0),
         5 => {
             let (e0, e1) = (c.cutoff.cos(), c.inner.cos());
-            1.0 + 2.0 * (e0.abs() / (c.cos_alpha - e0).abs().max(1e-6) + e1.abs() / (e1 - c.cos_alpha).abs().max(1e-6)).min(1e6)
+            1.0 + 2.0
+                * (e0.abs() / (c.cos_alpha - e0).abs().max(1e-6) + e1.abs() / (e1 - c.cos_alpha).abs().max(1e-6))
+                    .min(1e6)
         }
         10..=63 if (k - 10) % 9 >= 6 => c.shininess.max(1.0),
         _ => 1.0,
@@ -212,14 +214,21 @@ fn kappa(k: usize, c: &KernelCase) -> f32 {
 }
 
 fn output_name(k: usize) -> String {
-    let base = ["phong_lobe", "phong_f", "blinn_phong_lobe", "blinn_phong_f", "blinn_phong_norm", "spot_factor", "smoothstep"];
+    let base =
+        ["phong_lobe", "phong_f", "blinn_phong_lobe", "blinn_phong_f", "blinn_phong_norm", "spot_factor", "smoothstep"];
     match k {
         0..=6 => base[k].to_string(),
         7..=9 => format!("lambert_f[{}]", k - 7),
         10..=63 => {
             let j = k - 10;
             let (model, conv, term) = (j / 18, (j / 9) % 2, (j % 9) / 3);
-            format!("light_terms({}, {}).{}[{}]", MODELS[model].name(), CONVS[conv].name(), ["ambient", "diffuse", "specular"][term], j % 3)
+            format!(
+                "light_terms({}, {}).{}[{}]",
+                MODELS[model].name(),
+                CONVS[conv].name(),
+                ["ambient", "diffuse", "specular"][term],
+                j % 3
+            )
         }
         _ => format!("ambient_term({})[{}]", CONVS[(k - 64) / 3].name(), (k - 64) % 3),
     }
@@ -234,11 +243,29 @@ fn wgsl_shading_twins_match_rust_within_1e_4_relative() {
     let src = format!("{}\n{}", KernelCase::wgsl(), KERNEL_WGSL);
     let module = crate::raster::shader_module(&gpu.device, "kernel", &src);
     let d = &gpu.device;
-    let cases_buf = d.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents: bytemuck::cast_slice(&cases), usage: wgpu::BufferUsages::STORAGE });
-    let mats_buf = d.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents: bytemuck::cast_slice(&gmats), usage: wgpu::BufferUsages::STORAGE });
+    let cases_buf = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::cast_slice(&cases),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let mats_buf = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::cast_slice(&gmats),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
     let size = (cases.len() * OUTS * 4) as u64;
-    let out_buf = d.create_buffer(&wgpu::BufferDescriptor { label: None, size, usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false });
-    let read = d.create_buffer(&wgpu::BufferDescriptor { label: None, size, usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ, mapped_at_creation: false });
+    let out_buf = d.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let read = d.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
     let pipe = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some("kernel"),
         layout: None,
@@ -284,12 +311,16 @@ fn wgsl_shading_twins_match_rust_within_1e_4_relative() {
             if mag > 0.0 && kappa(k, c) == 1.0 {
                 worst = worst.max((a - b).abs() / mag);
             }
-            if !((a - b).abs() <= tol) {
+            let within = (a - b).abs() <= tol; // false for NaN too
+            if !within {
                 failures.push(format!("case {i} (n = {}): {}: gpu {a:e} vs rust {b:e}", c.shininess, output_name(k)));
             }
         }
     }
-    eprintln!("{} cases × {OUTS} outputs; worst relative difference of well-conditioned outputs {worst:e}", cases.len());
+    eprintln!(
+        "{} cases × {OUTS} outputs; worst relative difference of well-conditioned outputs {worst:e}",
+        cases.len()
+    );
     assert!(failures.is_empty(), "{} mismatches:\n{}", failures.len(), failures.join("\n"));
 }
 
@@ -304,7 +335,8 @@ fn every_shader_validates_with_naga() {
         ("kernel", format!("{prelude}\n{SHADING_WGSL}\n{}\n{KERNEL_WGSL}", KernelCase::wgsl())),
     ];
     for (name, src) in sources {
-        let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&src)));
+        let module =
+            naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&src)));
         naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
             .validate(&module)
             .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&src)));

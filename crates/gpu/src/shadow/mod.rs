@@ -20,6 +20,9 @@ use illum_core::camera::CameraFrame;
 use illum_core::light::LightKind;
 use illum_core::scene::Scene;
 
+use wgpu::util::DeviceExt;
+
+use crate::raster::{module_from, shadow_source, storage, GpuVertex, SceneData, DEPTH_FORMAT, PROXY_VERTICES};
 use crate::shading::GpuLight;
 
 pub const SHADOW_WGSL: &str = include_str!("shadow.wgsl");
@@ -81,7 +84,10 @@ fn perspective(f: &CameraFrame, near: f32) -> GpuShadowView {
 /// The cube faces +X, −X, +Y, −Y, +Z, −Z, each 92° wide.
 fn cube(position: Vec3, near: f32) -> Vec<GpuShadowView> {
     let tan_half = 46f32.to_radians().tan();
-    [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z].iter().map(|&d| perspective(&frame_along(position, d, tan_half), near)).collect()
+    [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z]
+        .iter()
+        .map(|&d| perspective(&frame_along(position, d, tan_half), near))
+        .collect()
 }
 
 /// The orthographic box along `direction` around the sphere (c, r): depth 1 at the near face.
@@ -143,6 +149,233 @@ pub fn shadow_views(scene: &Scene, lights: &mut [GpuLight]) -> Vec<GpuShadowView
         gl.shadow_count = views.len() as u32 - start;
     }
     views
+}
+
+/// The shadow-map array, its per-layer views and pipelines, and the lookup's bind group.
+pub(crate) struct ShadowPass {
+    layers: Vec<wgpu::TextureView>,
+    view_bind_group: wgpu::BindGroup,
+    /// Byte stride of the per-layer GpuShadowView uniforms (the dynamic-offset alignment).
+    stride: u32,
+    mesh_pipeline: wgpu::RenderPipeline,
+    proxy_pipeline: wgpu::RenderPipeline,
+    pub(crate) lookup_layout: wgpu::BindGroupLayout,
+    pub(crate) lookup_bind_group: wgpu::BindGroup,
+}
+
+impl ShadowPass {
+    pub(crate) fn new(device: &wgpu::Device, scene_layout: &wgpu::BindGroupLayout, data: &SceneData) -> ShadowPass {
+        let n = data.shadow_views.len() as u32;
+        let tex = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("shadow maps"),
+            size: wgpu::Extent3d { width: SHADOW_RES, height: SHADOW_RES, depth_or_array_layers: n.max(1) },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let layers = (0..n)
+            .map(|i| {
+                tex.create_view(&wgpu::TextureViewDescriptor {
+                    dimension: Some(wgpu::TextureViewDimension::D2),
+                    base_array_layer: i,
+                    array_layer_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let array_view = tex.create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+        // GreaterEqual: with reverse Z a receiver is lit where its depth ≥ the nearest occluder's.
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("shadow compare"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            compare: Some(wgpu::CompareFunction::GreaterEqual),
+            ..Default::default()
+        });
+        let views_buf = storage(device, "shadow views", &data.shadow_views);
+        let lookup_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow lookup"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2Array,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only: true },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+            ],
+        });
+        let lookup_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shadow lookup"),
+            layout: &lookup_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&array_view) },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
+                wgpu::BindGroupEntry { binding: 2, resource: views_buf.as_entire_binding() },
+            ],
+        });
+
+        // One GpuShadowView per layer in a uniform buffer, bound at a dynamic offset.
+        let view_size = std::mem::size_of::<GpuShadowView>() as u32;
+        let stride = view_size.div_ceil(device.limits().min_uniform_buffer_offset_alignment)
+            * device.limits().min_uniform_buffer_offset_alignment;
+        let mut bytes = vec![0u8; (stride * n.max(1)) as usize];
+        for (i, v) in data.shadow_views.iter().enumerate() {
+            let o = i * stride as usize;
+            bytes[o..o + view_size as usize].copy_from_slice(bytemuck::bytes_of(v));
+        }
+        let view_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("shadow view"),
+            contents: &bytes,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow view"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: true,
+                    min_binding_size: wgpu::BufferSize::new(view_size as u64),
+                },
+                count: None,
+            }],
+        });
+        let view_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shadow view"),
+            layout: &view_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &view_buf,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(view_size as u64),
+                }),
+            }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("shadow"),
+            bind_group_layouts: &[Some(scene_layout), Some(&view_layout)],
+            immediate_size: 0,
+        });
+        let module = module_from(device, "shadow.wgsl", shadow_source());
+        let depth_stencil = Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Greater),
+            stencil: Default::default(),
+            bias: Default::default(),
+        });
+        let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
+        let position = [wgpu::VertexAttribute {
+            format: wgpu::VertexFormat::Float32x3,
+            offset: std::mem::offset_of!(GpuVertex, position) as u64,
+            shader_location: 0,
+        }];
+        let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("shadow mesh"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_shadow_mesh"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<GpuVertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &position,
+                })],
+            },
+            primitive,
+            depth_stencil: depth_stencil.clone(),
+            multisample: Default::default(),
+            fragment: None,
+            multiview_mask: None,
+            cache: None,
+        });
+        let proxy_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("shadow proxy"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_shadow_proxy"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive,
+            depth_stencil,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_shadow_proxy"),
+                compilation_options: Default::default(),
+                targets: &[],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        ShadowPass { layers, view_bind_group, stride, mesh_pipeline, proxy_pipeline, lookup_layout, lookup_bind_group }
+    }
+
+    /// Renders every shadow-map layer.
+    pub(crate) fn record(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        scene: &wgpu::BindGroup,
+        vertices: Option<&(wgpu::Buffer, u32)>,
+        n_prims: u32,
+    ) {
+        for (i, layer) in self.layers.iter().enumerate() {
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("shadow"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: layer,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, scene, &[]);
+            pass.set_bind_group(1, &self.view_bind_group, &[i as u32 * self.stride]);
+            if let Some((vb, n)) = vertices {
+                pass.set_pipeline(&self.mesh_pipeline);
+                pass.set_vertex_buffer(0, vb.slice(..));
+                pass.draw(0..*n, 0..1);
+            }
+            if n_prims > 0 {
+                pass.set_pipeline(&self.proxy_pipeline);
+                pass.draw(0..PROXY_VERTICES, 0..n_prims);
+            }
+        }
+    }
 }
 
 #[cfg(test)]
