@@ -19,7 +19,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let frames: usize = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(20);
     let gpu = illum_gpu::Gpu::new()?;
     let t0 = Instant::now();
-    let raster = illum_gpu::Raster::new(&gpu, &scene)?;
+    let mut raster = illum_gpu::Raster::new(&gpu, &scene)?;
     let setup = t0.elapsed().as_secs_f64();
     raster.draw();
     raster.wait()?; // warm-up: shader compilation on first use
@@ -33,10 +33,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t = Instant::now();
     let _img = raster.render()?;
     let with_readback = t.elapsed().as_secs_f64();
+    // The same frames without the shadow passes (and lookups), to show their share.
+    let mut frame = raster.frame;
+    frame.flags &= !illum_gpu::raster::FLAG_SHADOWS;
+    raster.update_frame(frame);
+    let mut no_shadow = Vec::new();
+    for _ in 0..frames.min(5) {
+        let t = Instant::now();
+        raster.draw();
+        raster.wait()?;
+        no_shadow.push(t.elapsed().as_secs_f64());
+    }
+    let no_shadow = no_shadow.iter().sum::<f64>() / no_shadow.len().max(1) as f64;
     let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
     let best = times.iter().cloned().fold(f64::INFINITY, f64::min);
     println!(
-        "{which}: {}×{} samples {} on {}: setup {:.1} ms; frame mean {:.2} ms (best {:.2} ms, {:.1} fps) over {frames}; with read-back {:.1} ms; {} triangles",
+        "{which}: {}×{} samples {} on {}: setup {:.1} ms; frame mean {:.2} ms (best {:.2} ms, {:.1} fps) over {frames}; with read-back {:.1} ms; without shadows {:.2} ms; {} triangles",
         scene.render.width,
         scene.render.height,
         scene.render.samples,
@@ -46,6 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         best * 1e3,
         1.0 / mean,
         with_readback * 1e3,
+        no_shadow * 1e3,
         scene.triangle_count()
     );
     Ok(())

@@ -47,11 +47,18 @@ impl Gpu {
     }
 
     async fn new_async() -> Result<Gpu, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let adapter = instance
-            .request_adapter(&wgpu::RequestAdapterOptions::default())
-            .await
-            .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
+        // Vulkan/Metal/DX12 first; GL only where none of them has an adapter (probing GL also
+        // probes EGL/Wayland, which prints noise on headless machines). WGPU_BACKEND overrides.
+        let request = |backends: wgpu::Backends| async move {
+            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+            desc.backends = backends;
+            let instance = wgpu::Instance::new(desc.with_env());
+            instance.request_adapter(&wgpu::RequestAdapterOptions::default()).await
+        };
+        let adapter = match request(wgpu::Backends::PRIMARY).await {
+            Ok(a) => a,
+            Err(_) => request(wgpu::Backends::all()).await.map_err(|e| GpuError::NoAdapter(e.to_string()))?,
+        };
         let info = adapter.get_info();
         let adapter_name = format!("{} ({:?})", info.name, info.backend);
         let want = wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;

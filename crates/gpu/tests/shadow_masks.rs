@@ -1,5 +1,6 @@
 //! Shadow test: with shadows on, the pixels each engine shadows agree except within a 2-pixel
-//! band around the trace engine's shadow outlines (and at silhouettes, as in the image test).
+//! band around the trace engine's shadow outlines (and at silhouettes, as in the image test;
+//! within 2 pixels of the image border the band is counted as reaching outside the image).
 //!
 //! For each light alone (no ambient, no mirrors), a pixel is "shadowed" where the radiance with
 //! shadows is below half the radiance without (S < 0.5; the trace engine's S is 0 or 1, the
@@ -57,6 +58,9 @@ fn check(name: &str, base: Scene) {
                         if nx >= 0 && ny >= 0 && nx < w && ny < h {
                             let j = (ny * w + nx) as usize;
                             near_outline |= t_mask[j] != t_mask[k] || edges[j];
+                        } else {
+                            // The outline may pass just outside the image: unknown, so in the band.
+                            near_outline = true;
                         }
                     }
                 }

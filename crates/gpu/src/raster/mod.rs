@@ -8,8 +8,9 @@
 //! position `CameraFrame::project` gives, and each fragment's ray is `CameraFrame::direction`
 //! at its pixel centre, so with `samples = 1` both engines shade the same points.
 //!
-//! The target is HDR (`HDR_FORMAT`, f32 linear radiance W/(m²·sr)); with `samples` > 1 the
-//! fragments of analytic primitives are shaded per sample and `resolve.wgsl` averages them.
+//! The target is HDR (`HDR_FORMAT`, f32 linear radiance W/(m²·sr)). With `samples` = 4 the
+//! analytic primitives' coverage is ray-cast at each standard sample location and shaded once
+//! per pixel (other counts: shaded per sample); `resolve.wgsl` averages the samples.
 //! Depth is reverse Z with an infinite far plane (depth = near/z_view), which keeps f32 depth
 //! precise at any distance and lets infinite planes reach the horizon.
 
@@ -409,7 +410,11 @@ impl<'g> Raster<'g> {
             multisample,
             fragment: Some(wgpu::FragmentState {
                 module: &module,
-                entry_point: Some(if samples > 1 { "fs_proxy_ms" } else { "fs_proxy" }),
+                entry_point: Some(match samples {
+                    1 => "fs_proxy",
+                    4 => "fs_proxy_ms",
+                    _ => "fs_proxy_per_sample",
+                }),
                 compilation_options: Default::default(),
                 targets: &targets,
             }),

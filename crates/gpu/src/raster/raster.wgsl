@@ -151,10 +151,57 @@ fn fs_proxy(in: ProxyOut) -> ShadedOut {
     return shade_prim(in.prim, in.pos.xy);
 }
 
-// With multisampling: reading sample_index makes the shader run once per sample, and
-// `position` is then the sample's own location, so silhouettes are antialiased exactly.
+// The standard sample locations of 4× multisampling (Vulkan, D3D), in pixel units.
+const MS4: array<vec2<f32>, 4> = array<vec2<f32>, 4>(
+    vec2<f32>(0.375, 0.125), vec2<f32>(0.875, 0.375), vec2<f32>(0.125, 0.625), vec2<f32>(0.625, 0.875),
+);
+
+struct ShadedMsOut {
+    @location(0) color: vec4<f32>,
+    @builtin(frag_depth) depth: f32,
+    @builtin(sample_mask) mask: u32,
+}
+
+// With 4× multisampling: coverage is decided exactly per sample (the ray through each sample
+// location is cast against the primitive), the shading is done once per pixel, at the pixel
+// centre, or at the first covered sample where the centre misses (silhouettes).
 @fragment
-fn fs_proxy_ms(in: ProxyOut, @builtin(sample_index) si: u32) -> ShadedOut {
+fn fs_proxy_ms(in: ProxyOut) -> ShadedMsOut {
+    let pr = prims[in.prim];
+    let corner = floor(in.pos.xy);
+    var mask = 0u;
+    var first = vec2<f32>(0.0);
+    for (var i = 0u; i < 4u; i++) {
+        let px = corner + MS4[i];
+        if intersect_prim(pr, frame.origin, camera_dir(px), 0.0, T_INF).ok {
+            if mask == 0u {
+                first = px;
+            }
+            mask |= 1u << i;
+        }
+    }
+    if mask == 0u {
+        discard;
+    }
+    var px = in.pos.xy;
+    var dir = camera_dir(px);
+    var h = intersect_prim(pr, frame.origin, dir, 0.0, T_INF);
+    if !h.ok {
+        px = first;
+        dir = camera_dir(px);
+        h = intersect_prim(pr, frame.origin, dir, 0.0, T_INF);
+    }
+    var out: ShadedMsOut;
+    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir), 1.0);
+    out.depth = depth_of(h.p);
+    out.mask = mask;
+    return out;
+}
+
+// Other sample counts: reading sample_index makes the shader run once per sample, and
+// `position` is then the sample's own location.
+@fragment
+fn fs_proxy_per_sample(in: ProxyOut, @builtin(sample_index) si: u32) -> ShadedOut {
     return shade_prim(in.prim, in.pos.xy);
 }
 

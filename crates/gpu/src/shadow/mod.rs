@@ -29,7 +29,7 @@ pub const SHADOW_WGSL: &str = include_str!("shadow.wgsl");
 pub const LOOKUP_WGSL: &str = include_str!("lookup.wgsl");
 
 /// Texels per side of each shadow-map layer.
-pub const SHADOW_RES: u32 = 2048;
+pub const SHADOW_RES: u32 = 1024;
 
 crate::gpu_consts! { wgsl_consts;
     /// texel footprints (see the module docs)
