@@ -157,6 +157,67 @@ fn near_plane(scene: &Scene) -> f32 {
     }
 }
 
+/// Emissive objects as point lights of the same flux (docs/gpu.md): soft shadows from area
+/// lights are a later step. A one-sided Lambertian emitter of radiance L_e and area A emits
+/// Φ = π·L_e·A (W, per channel). A quad becomes a point at its centre, just in front of it,
+/// with shadows: the quad itself then blocks the back half-space, so the point carries 2Φ to
+/// put Φ into the front one. Spheres and meshes become a point at the (area-weighted)
+/// centroid with Φ, without shadows (their own surface would enclose it).
+pub fn area_lights(scene: &Scene) -> Vec<GpuLight> {
+    use std::f32::consts::PI;
+    let mut out = Vec::new();
+    let mut push = |position: Vec3, flux: Vec3, shadows: bool| {
+        let p = flux.max_element();
+        if p > 0.0 {
+            out.push(GpuLight {
+                position: position.into(),
+                kind: crate::shading::LIGHT_POINT,
+                power: p,
+                color: (flux / p).into(),
+                shadows: shadows as u32,
+                ..Default::default()
+            });
+        }
+    };
+    for o in &scene.objects {
+        let sign = if o.flip { -1.0 } else { 1.0 };
+        match &o.shape {
+            Shape::Quad { corner, edge1, edge2 } => {
+                let e = scene.materials[o.material as usize].emission;
+                let n = edge1.cross(*edge2);
+                let area = n.length();
+                if e.max_element() > 0.0 && area > 0.0 {
+                    let size = edge1.length().max(edge2.length());
+                    let centre = *corner + 0.5 * (*edge1 + *edge2) + n / area * sign * (1e-3 * size);
+                    push(centre, 2.0 * PI * e * area, true);
+                }
+            }
+            Shape::Sphere { center, radius } => {
+                let e = scene.materials[o.material as usize].emission;
+                push(*center, PI * e * 4.0 * PI * radius * radius, false);
+            }
+            Shape::Mesh(m) => {
+                let (mut flux, mut centroid, mut weight) = (Vec3::ZERO, Vec3::ZERO, 0.0f32);
+                for i in 0..m.triangles.len() {
+                    let e = scene.materials[m.materials[i] as usize].emission;
+                    if e.max_element() > 0.0 {
+                        let v = m.triangle(i);
+                        let a = illum_core::ambient::triangle_area(v);
+                        flux += PI * e * a;
+                        centroid += (v[0] + v[1] + v[2]) / 3.0 * (a * e.max_element());
+                        weight += a * e.max_element();
+                    }
+                }
+                if weight > 0.0 {
+                    push(centroid / weight, flux, false);
+                }
+            }
+            Shape::Plane { .. } => {} // infinite area: no finite flux to place
+        }
+    }
+    out
+}
+
 /// World::scale of the CPU engine: the larger of the bounds' radius and the camera's distance
 /// from their centre (1 without finite geometry).
 fn world_scale(scene: &Scene) -> f32 {
@@ -180,6 +241,7 @@ impl SceneData {
         let e_a = illum_core::ambient::irradiance(scene);
         let materials: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
         let mut lights: Vec<GpuLight> = scene.lights.iter().map(GpuLight::from).collect();
+        lights.extend(area_lights(scene));
         let shadow_views = crate::shadow::shadow_views(scene, &mut lights);
         let mut prims = Vec::new();
         let mut vertices = Vec::new();
@@ -720,6 +782,32 @@ pub fn render(scene: &Scene) -> Result<RasterOutput, GpuError> {
 mod tests {
     use super::*;
     use illum_core::camera::Camera;
+
+    #[test]
+    fn an_emissive_quad_becomes_a_point_light_with_its_flux_in_front() {
+        let mut scene = illum_core::demo::load("lecture").expect("demo");
+        let mut m = scene.materials[0].clone();
+        m.emission = Vec3::new(2.0, 1.0, 0.5);
+        scene.materials.push(m);
+        scene.objects.push(illum_core::scene::Object {
+            shape: Shape::Quad {
+                corner: Vec3::new(0.0, 3.0, 0.0),
+                edge1: Vec3::new(0.0, 0.0, 0.5),
+                edge2: Vec3::new(0.4, 0.0, 0.0),
+            },
+            material: scene.materials.len() as u32 - 1,
+            flip: false,
+        });
+        let l = area_lights(&scene);
+        assert_eq!(l.len(), 1);
+        // Φ = π·L_e·A per channel, carried as 2Φ (the quad blocks the back half-space).
+        let phi = 2.0 * std::f32::consts::PI * 2.0 * 0.2;
+        assert!((l[0].power - phi).abs() < 1e-5 * phi);
+        assert_eq!(l[0].color, [1.0, 0.5, 0.25]);
+        // Centre, nudged along the front normal edge1 × edge2 = +y.
+        assert!((Vec3::from_array(l[0].position) - Vec3::new(0.2, 3.0, 0.25)).length() < 1e-3);
+        assert!(l[0].position[1] > 3.0);
+    }
 
     #[test]
     fn clip_from_world_projects_to_the_cpu_cameras_pixels() {
