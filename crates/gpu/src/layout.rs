@@ -116,6 +116,7 @@ pub fn prelude() -> String {
     s += &GpuPrimitive::wgsl();
     s += &GpuVertex::wgsl();
     s += &GpuShadowView::wgsl();
+    s += &crate::ssao::GpuSsao::wgsl();
     s + "// ---- end of generated text ----\n"
 }
 
@@ -159,6 +160,7 @@ mod tests {
         check::<GpuPrimitive>(&module);
         check::<GpuVertex>(&module);
         check::<GpuShadowView>(&module);
+        check::<crate::ssao::GpuSsao>(&module);
     }
 
     #[test]

@@ -44,6 +44,9 @@ crate::gpu_consts! { wgsl_consts;
     FLAG_DIFFUSE: u32 = 2;
     FLAG_SPECULAR: u32 = 4;
     FLAG_SHADOWS: u32 = 8;
+    /// set where the scene asks for ambient occlusion (SSAO passes run, A(x) is read)
+    FLAG_SSAO: u32 = 16;
+    /// every term and shadows (SSAO is added where the scene has it)
     FLAGS_ALL: u32 = 15;
 }
 
@@ -141,6 +144,7 @@ pub struct SceneData {
     pub prims: Vec<GpuPrimitive>,
     pub vertices: Vec<GpuVertex>,
     pub shadow_views: Vec<crate::shadow::GpuShadowView>,
+    pub ssao: Option<crate::ssao::GpuSsao>,
 }
 
 /// The near-plane distance: 1e-5 of the scene's size (reverse-Z f32 depth keeps ~2^-23
@@ -243,6 +247,7 @@ impl SceneData {
         let mut lights: Vec<GpuLight> = scene.lights.iter().map(GpuLight::from).collect();
         lights.extend(area_lights(scene));
         let shadow_views = crate::shadow::shadow_views(scene, &mut lights);
+        let ssao = crate::ssao::params(scene, world_scale(scene));
         let mut prims = Vec::new();
         let mut vertices = Vec::new();
         for o in &scene.objects {
@@ -304,10 +309,10 @@ impl SceneData {
             n_prims: prims.len() as u32,
             max_depth: scene.render.max_depth,
             scale: world_scale(scene),
-            flags: FLAGS_ALL,
+            flags: FLAGS_ALL | if ssao.is_some() { FLAG_SSAO } else { 0 },
             _pad0: 0,
         };
-        SceneData { frame, materials, lights, prims, vertices, shadow_views }
+        SceneData { frame, materials, lights, prims, vertices, shadow_views, ssao }
     }
 }
 
@@ -329,6 +334,7 @@ pub fn raster_source() -> String {
         crate::shading::SHADING_WGSL,
         SCENE_WGSL,
         crate::shadow::LOOKUP_WGSL,
+        crate::ssao::LOOKUP_WGSL,
         RASTER_WGSL,
     ]
     .join("\n")
@@ -352,6 +358,22 @@ pub(crate) fn module_from(device: &wgpu::Device, label: &str, text: String) -> w
     })
 }
 
+/// The mesh vertex attributes, at the Rust struct's offsets (it has padding, so
+/// `vertex_attr_array!`'s tight packing would be wrong).
+pub(crate) fn mesh_attributes() -> [wgpu::VertexAttribute; 4] {
+    let attr = |shader_location, format, offset: usize| wgpu::VertexAttribute {
+        format,
+        offset: offset as u64,
+        shader_location,
+    };
+    [
+        attr(0, wgpu::VertexFormat::Float32x3, std::mem::offset_of!(GpuVertex, position)),
+        attr(1, wgpu::VertexFormat::Uint32, std::mem::offset_of!(GpuVertex, material)),
+        attr(2, wgpu::VertexFormat::Float32x3, std::mem::offset_of!(GpuVertex, normal)),
+        attr(3, wgpu::VertexFormat::Float32x3, std::mem::offset_of!(GpuVertex, ng)),
+    ]
+}
+
 /// A scene uploaded to the GPU with its pipelines, ready to draw frames.
 pub struct Raster<'g> {
     gpu: &'g Gpu,
@@ -363,6 +385,7 @@ pub struct Raster<'g> {
     frame_buf: wgpu::Buffer,
     pub frame: GpuFrame,
     shadows: crate::shadow::ShadowPass,
+    ssao: crate::ssao::SsaoPass,
     proxy_pipeline: wgpu::RenderPipeline,
     mesh_pipeline: wgpu::RenderPipeline,
     resolve: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
@@ -441,9 +464,10 @@ impl<'g> Raster<'g> {
             ],
         });
         let shadows = crate::shadow::ShadowPass::new(device, &layout, &data);
+        let ssao_lookup = crate::ssao::SsaoPass::lookup_layout(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
-            bind_group_layouts: &[Some(&layout), Some(&shadows.lookup_layout)],
+            bind_group_layouts: &[Some(&layout), Some(&shadows.lookup_layout), Some(&ssao_lookup)],
             immediate_size: 0,
         });
         let module = module_from(device, "raster.wgsl", raster_source());
@@ -483,15 +507,7 @@ impl<'g> Raster<'g> {
             multiview_mask: None,
             cache: None,
         });
-        // Offsets from the Rust struct (it has padding, so vertex_attr_array!'s packing is wrong).
-        let attr =
-            |shader_location, format, offset| wgpu::VertexAttribute { format, offset: offset as u64, shader_location };
-        let attrs = [
-            attr(0, wgpu::VertexFormat::Float32x3, std::mem::offset_of!(GpuVertex, position)),
-            attr(1, wgpu::VertexFormat::Uint32, std::mem::offset_of!(GpuVertex, material)),
-            attr(2, wgpu::VertexFormat::Float32x3, std::mem::offset_of!(GpuVertex, normal)),
-            attr(3, wgpu::VertexFormat::Float32x3, std::mem::offset_of!(GpuVertex, ng)),
-        ];
+        let attrs = mesh_attributes();
         let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mesh"),
             layout: Some(&pipeline_layout),
@@ -517,6 +533,15 @@ impl<'g> Raster<'g> {
             multiview_mask: None,
             cache: None,
         });
+        let ssao = crate::ssao::SsaoPass::new(
+            device,
+            &module,
+            &pipeline_layout,
+            ssao_lookup,
+            &frame_buf,
+            data.ssao,
+            (width, height),
+        );
         let vertex_buffer = (!data.vertices.is_empty()).then(|| {
             let b = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("mesh vertices"),
@@ -615,6 +640,7 @@ impl<'g> Raster<'g> {
             frame_buf,
             frame: data.frame,
             shadows,
+            ssao,
             proxy_pipeline,
             mesh_pipeline,
             resolve,
@@ -631,6 +657,10 @@ impl<'g> Raster<'g> {
         let mut enc = self.gpu.device.create_command_encoder(&Default::default());
         if self.frame.flags & FLAG_SHADOWS != 0 {
             self.shadows.record(&mut enc, &self.bind_group, self.vertex_buffer.as_ref(), self.n_prims);
+        }
+        if self.frame.flags & FLAG_SSAO != 0 {
+            let groups = [&self.bind_group, &self.shadows.lookup_bind_group, &self.ssao.lookup_bind_group];
+            self.ssao.record(&mut enc, groups, self.vertex_buffer.as_ref(), self.n_prims);
         }
         {
             let bg = self.background;
@@ -661,6 +691,7 @@ impl<'g> Raster<'g> {
             });
             pass.set_bind_group(0, &self.bind_group, &[]);
             pass.set_bind_group(1, &self.shadows.lookup_bind_group, &[]);
+            pass.set_bind_group(2, &self.ssao.lookup_bind_group, &[]);
             if let Some((vb, n)) = &self.vertex_buffer {
                 pass.set_pipeline(&self.mesh_pipeline);
                 pass.set_vertex_buffer(0, vb.slice(..));

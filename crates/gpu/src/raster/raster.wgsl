@@ -1,6 +1,7 @@
 // The raster engine's forward pass: analytic primitives as ray-cast impostors, meshes as
 // triangles, each fragment shaded as crates/cpu/src/trace.rs shades a hit (Tracer::shade).
-// Prepended: the generated prelude, shading.wgsl, scene.wgsl, ../shadow/lookup.wgsl.
+// Prepended: the generated prelude, shading.wgsl, scene.wgsl, ../shadow/lookup.wgsl,
+// ../ssao/lookup.wgsl.
 //
 // Symbol table (besides shading.wgsl's and scene.wgsl's):
 //   frame.origin       eye position (scene units);  forward, right, up: the camera frame
@@ -34,16 +35,16 @@ fn offset_origin(p: vec3<f32>, ng: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
     return p - ng * e;
 }
 
-// The local part of Tracer::shade: emission, global ambient (A = 1), Σ light terms with
+// The local part of Tracer::shade: emission, global ambient (× A), Σ light terms with
 // S_i from the shadow maps. `ng`, `n` are already turned to the viewer; `front` says whether
 // the viewer sees the front face (emission leaves it only).
-fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMaterial, v: vec3<f32>) -> vec3<f32> {
+fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMaterial, v: vec3<f32>, a: f32) -> vec3<f32> {
     var out = vec3<f32>(0.0);
     if front {
         out = m.emission;
     }
     if (frame.flags & FLAG_AMBIENT) != 0u && any(frame.e_a != vec3<f32>(0.0)) && any(m.ambient != vec3<f32>(0.0)) {
-        out += ambient_term(m, frame.convention, frame.e_a, frame.c_a, 1.0);
+        out += ambient_term(m, frame.convention, frame.e_a, frame.c_a, a);
     }
     for (var i = 0u; i < frame.n_lights; i++) {
         let light = lights[i];
@@ -75,7 +76,8 @@ fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMat
 
 // Tracer::shade and its mirror recursion, as a loop (WGSL has no recursion): mirror rays are
 // cast against the analytic primitives (meshes do not appear in mirrors; docs/gpu.md).
-fn shade(p_in: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir_in: vec3<f32>) -> vec3<f32> {
+// `a` is A(x) of the first hit (SSAO); hits seen in mirrors take A = 1.
+fn shade(p_in: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir_in: vec3<f32>, a: f32) -> vec3<f32> {
     var p = p_in;
     var ng = ng_in;
     var ns = ns_in;
@@ -91,7 +93,7 @@ fn shade(p_in: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir
             ng = -ng;
             ns = -ns;
         }
-        out += throughput * shade_local(p, ng, ns, front, m, v);
+        out += throughput * shade_local(p, ng, ns, front, m, v, select(1.0, a, depth == 0u));
         if all(m.mirror == vec3<f32>(0.0)) || depth >= frame.max_depth {
             break;
         }
@@ -141,7 +143,7 @@ fn shade_prim(prim: u32, px: vec2<f32>) -> ShadedOut {
         discard;
     }
     var out: ShadedOut;
-    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir), 1.0);
+    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir, primary_ao(px)), 1.0);
     out.depth = depth_of(h.p);
     return out;
 }
@@ -192,7 +194,7 @@ fn fs_proxy_ms(in: ProxyOut) -> ShadedMsOut {
         h = intersect_prim(pr, frame.origin, dir, 0.0, T_INF);
     }
     var out: ShadedMsOut;
-    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir), 1.0);
+    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir, primary_ao(in.pos.xy)), 1.0);
     out.depth = depth_of(h.p);
     out.mask = mask;
     return out;
@@ -228,9 +230,7 @@ fn vs_mesh(@location(0) position: vec3<f32>, @location(1) material: u32, @locati
 
 // The perspective-correct interpolation of the vertex attributes at the pixel centre uses the
 // barycentrics of the camera ray's hit: the normal world.rs interpolates, turned to ng's side.
-@fragment
-fn fs_mesh(in: MeshOut) -> @location(0) vec4<f32> {
-    let dir = camera_dir(in.pos.xy);
+fn mesh_normal(in: MeshOut) -> vec3<f32> {
     var ns = in.ng;
     let len = length(in.n);
     if len > 0.0 {
@@ -239,5 +239,39 @@ fn fs_mesh(in: MeshOut) -> @location(0) vec4<f32> {
             ns = -ns;
         }
     }
-    return vec4<f32>(shade(in.p, in.ng, ns, in.material, dir), 1.0);
+    return ns;
+}
+
+@fragment
+fn fs_mesh(in: MeshOut) -> @location(0) vec4<f32> {
+    let dir = camera_dir(in.pos.xy);
+    return vec4<f32>(shade(in.p, in.ng, mesh_normal(in), in.material, dir, primary_ao(in.pos.xy)), 1.0);
+}
+
+// ---- G-buffer for SSAO: depth and the shading normal turned to the viewer, one sample --------
+
+struct GbufferOut {
+    @location(0) normal: vec4<f32>,
+    @builtin(frag_depth) depth: f32,
+}
+
+@fragment
+fn fs_proxy_gbuffer(in: ProxyOut) -> GbufferOut {
+    let pr = prims[in.prim];
+    let dir = camera_dir(in.pos.xy);
+    let h = intersect_prim(pr, frame.origin, dir, 0.0, T_INF);
+    if !h.ok {
+        discard;
+    }
+    var out: GbufferOut;
+    out.normal = vec4<f32>(select(-h.ng, h.ng, dot(h.ng, dir) < 0.0), 0.0);
+    out.depth = depth_of(h.p);
+    return out;
+}
+
+@fragment
+fn fs_mesh_gbuffer(in: MeshOut) -> @location(0) vec4<f32> {
+    let dir = camera_dir(in.pos.xy);
+    let ns = mesh_normal(in);
+    return vec4<f32>(select(-ns, ns, dot(in.ng, dir) < 0.0), 0.0);
 }

@@ -331,6 +331,7 @@ fn every_shader_validates_with_naga() {
     let sources = [
         ("raster.wgsl", crate::raster::raster_source()),
         ("shadow.wgsl", crate::raster::shadow_source()),
+        ("ssao.wgsl", format!("{prelude}\n{}", crate::ssao::SSAO_WGSL)),
         ("resolve.wgsl", crate::raster::RESOLVE_WGSL.to_string()),
         ("kernel", format!("{prelude}\n{SHADING_WGSL}\n{}\n{KERNEL_WGSL}", KernelCase::wgsl())),
     ];
