@@ -1,5 +1,5 @@
 //! Frame times of the raster engine: `cargo run --release -p illum-gpu --example frame_time --
-//! [scene.toml|demo-name] [width height] [frames]`. Prints the mean and best time of a frame
+//! [scene.toml|demo-name] [width height] [frames] [ssao-samples [ssao-radius]]`. Prints the mean and best time of a frame
 //! (draw + GPU finish, no read-back) and of a headless render (draw + read-back to the CPU).
 
 use std::time::Instant;
@@ -17,6 +17,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         scene.render.height = h.parse()?;
     }
     let frames: usize = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(20);
+    // [ssao-samples [radius]]: turn on SSAO (needs a non-zero ambient irradiance in the scene).
+    if let Some(k) = args.get(4) {
+        scene.ambient.occlusion_samples = k.parse()?;
+        scene.ambient.occlusion_distance = args.get(5).map(|s| s.parse()).transpose()?.unwrap_or(0.5);
+    }
     let gpu = illum_gpu::Gpu::new()?;
     let t0 = Instant::now();
     let mut raster = illum_gpu::Raster::new(&gpu, &scene)?;

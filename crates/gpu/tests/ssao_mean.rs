@@ -32,7 +32,9 @@ fn ambient_only(s: &Scene, samples: u32, distance: f32) -> Scene {
 
 #[test]
 fn ssao_mean_is_close_to_ray_traced_ao_on_the_spheres_demo() {
-    let Some(gpu) = illum_gpu::context::gpu_for_test("ssao_mean_is_close_to_ray_traced_ao_on_the_spheres_demo") else { return };
+    let Some(gpu) = illum_gpu::context::gpu_for_test("ssao_mean_is_close_to_ray_traced_ao_on_the_spheres_demo") else {
+        return;
+    };
     let base = illum_core::demo::load("spheres").expect("demo");
     let (on, off) = (ambient_only(&base, 64, 1.0), ambient_only(&base, 0, 1.0));
     let trace = |s: &Scene| illum_cpu::render(s, &World::new(s), &RenderOptions::default()).expect("trace").image;
@@ -40,12 +42,21 @@ fn ssao_mean_is_close_to_ray_traced_ao_on_the_spheres_demo() {
     let (a_cpu, a_gpu) = (ao(&trace(&on), &trace(&off)), ao(&raster(&on), &raster(&off)));
     let (m_cpu, m_gpu) = (mean(&a_cpu), mean(&a_gpu));
     if std::env::var("ILLUM_DUMP").is_ok() {
-        let img = |a: &[Option<f32>]| Image { width: 320, height: 180, pixels: a.iter().map(|x| Vec3::splat(x.unwrap_or(0.0))).collect() };
+        let img = |a: &[Option<f32>]| Image {
+            width: 320,
+            height: 180,
+            pixels: a.iter().map(|x| Vec3::splat(x.unwrap_or(0.0))).collect(),
+        };
         let d = std::env::temp_dir();
-        let _ = illum_core::image::save(&img(&a_cpu), &d.join("ao-trace.png"), 0.0, illum_core::tonemap::Tonemap::Clamp);
-        let _ = illum_core::image::save(&img(&a_gpu), &d.join("ao-raster.png"), 0.0, illum_core::tonemap::Tonemap::Clamp);
+        let _ =
+            illum_core::image::save(&img(&a_cpu), &d.join("ao-trace.png"), 0.0, illum_core::tonemap::Tonemap::Clamp);
+        let _ =
+            illum_core::image::save(&img(&a_gpu), &d.join("ao-raster.png"), 0.0, illum_core::tonemap::Tonemap::Clamp);
     }
-    eprintln!("mean A(x), spheres demo, R = 1: ray-traced {m_cpu:.4}, SSAO {m_gpu:.4} (difference {:+.4})", m_gpu - m_cpu);
+    eprintln!(
+        "mean A(x), spheres demo, R = 1: ray-traced {m_cpu:.4}, SSAO {m_gpu:.4} (difference {:+.4})",
+        m_gpu - m_cpu
+    );
     // Both estimate the unoccluded fraction of the cosine-weighted hemisphere within R; SSAO
     // misses occluders hidden behind the visible surfaces and off screen. 0.05 bounds that on
     // this scene (floor and spheres, few hidden occluders).
