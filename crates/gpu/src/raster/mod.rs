@@ -804,8 +804,16 @@ pub struct RasterOutput {
 pub fn render(scene: &Scene) -> Result<RasterOutput, GpuError> {
     let t0 = Instant::now();
     let gpu = Gpu::new()?;
-    let raster = Raster::new(&gpu, scene)?;
-    let image = raster.render()?;
+    // wgpu reports validation and out-of-memory errors through error scopes; uncaught, they
+    // would panic. A scene too large for the adapter thus becomes an error value.
+    let oom = gpu.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let image = Raster::new(&gpu, scene).and_then(|r| r.render());
+    let caught = pollster::block_on(validation.pop()).or(pollster::block_on(oom.pop()));
+    if let Some(e) = caught {
+        return Err(GpuError::Device(e.to_string()));
+    }
+    let image = image?;
     Ok(RasterOutput { image, seconds: t0.elapsed().as_secs_f64(), adapter: gpu.adapter_name.clone() })
 }
 
