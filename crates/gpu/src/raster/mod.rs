@@ -415,6 +415,15 @@ impl<'g> Raster<'g> {
             )));
         }
         let data = SceneData::new(scene);
+        let max_layers = device.limits().max_texture_array_layers as usize;
+        if data.shadow_views.len() > max_layers {
+            return Err(GpuError::Unsupported(format!(
+                "{} shadow-map views (6 per point light, 1 per spot or directional light with shadows) exceed \
+                 this adapter's {max_layers} texture layers ({}); turn shadows off for some lights",
+                data.shadow_views.len(),
+                gpu.adapter_name
+            )));
+        }
         let frame_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("frame"),
             contents: bytemuck::bytes_of(&data.frame),
