@@ -2,6 +2,7 @@
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{bail, Context};
@@ -9,6 +10,7 @@ use illum_core::image;
 use illum_core::scene::{Engine, Scene};
 use illum_core::shading::Convention;
 use illum_core::tonemap::Tonemap;
+use illum_cpu::render::RenderError;
 use illum_cpu::{RenderOptions, World};
 
 #[derive(clap::Args)]
@@ -28,7 +30,8 @@ pub struct Args {
     /// Samples per pixel: 1 = one ray through each pixel centre, >1 = stratified jitter
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1048576))]
     samples: Option<u32>,
-    /// Engine: trace (CPU ray tracer) or raster (GPU rasteriser, wgpu)
+    /// Engine: trace (CPU ray tracer), path (CPU path tracer, physical convention only) or raster
+    /// (GPU rasteriser, wgpu)
     #[arg(long)]
     engine: Option<String>,
     /// Convention: physical (energy-normalised) or lecture (the slides' equations)
@@ -46,6 +49,52 @@ pub struct Args {
     /// Worker threads; 0 or absent = all cores
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// On Ctrl-C, write the tiles finished so far (the rest black) instead of nothing
+    #[arg(long)]
+    partial: bool,
+    /// Also write the per-term layers (emission, ambient, diffuse, specular, mirror, [indirect],
+    /// albedo, normal, depth, [shadow, ao]) that sum to the beauty: one multi-layer EXR
+    /// (`<layer>.R/G/B`, `<layer>.Y`), or with .png one PNG per layer beside the output
+    #[arg(long)]
+    layers: bool,
+}
+
+/// Set by the SIGINT handler; the frame loop polls it between pixels.
+static CANCEL: AtomicBool = AtomicBool::new(false);
+
+/// Exit status after SIGINT, as shells report it (128 + signal 2).
+pub const EXIT_INTERRUPTED: i32 = 130;
+
+/// MemAvailable from /proc/meminfo, bytes (None where unknown). `ILLUM_MAX_MEMORY` (bytes)
+/// overrides it, to cap illum below what the machine has (and to test the refusal).
+fn available_memory() -> Option<u64> {
+    if let Some(v) = std::env::var("ILLUM_MAX_MEMORY").ok().and_then(|v| v.parse().ok()) {
+        return Some(v);
+    }
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Refuses a render whose frame buffers and BVH would not fit in memory, before allocating.
+fn check_memory(scene: &Scene) -> anyhow::Result<()> {
+    // ~80 bytes per triangle for the BVH and shading data (measured 74.5 B/tri on the bunny),
+    // plus the scene's own copy of positions and indices (~40 B/tri).
+    let need = illum_cpu::render::frame_bytes(scene.render.width, scene.render.height) + scene.triangle_count() as u64 * 120;
+    if let Some(avail) = available_memory() {
+        if need > avail {
+            bail!(
+                "this render needs about {:.1} GiB ({}×{} frame buffers and {} triangles) but only {:.1} GiB of memory is available; lower --width/--height",
+                need as f64 / (1u64 << 30) as f64,
+                scene.render.width,
+                scene.render.height,
+                scene.triangle_count(),
+                avail as f64 / (1u64 << 30) as f64
+            );
+        }
+    }
+    Ok(())
 }
 
 fn apply_overrides(s: &mut Scene, a: &Args) -> anyhow::Result<()> {
@@ -62,13 +111,16 @@ fn apply_overrides(s: &mut Scene, a: &Args) -> anyhow::Result<()> {
     if let Some(e) = &a.engine {
         r.engine = match Engine::parse(e) {
             Some(Engine::Trace) => Engine::Trace,
+            Some(Engine::Path) => Engine::Path,
             Some(Engine::Raster) => Engine::Raster,
-            Some(other) => bail!("--engine {}: not available in this version of illum (available: trace, raster)", other.name()),
-            None => bail!("--engine {e}: unknown engine (available: trace, raster)"),
+            None => bail!("--engine {e}: unknown engine (available: trace, path, raster)"),
         };
     }
     if let Some(c) = &a.convention {
         r.convention = Convention::parse(c).with_context(|| format!("--convention {c}: must be physical or lecture"))?;
+    }
+    if r.engine == Engine::Path && r.convention == Convention::Lecture {
+        bail!("--engine/--convention: {}", illum_core::scene::PATH_NEEDS_PHYSICAL);
     }
     if let Some(x) = a.exposure {
         if !x.is_finite() || x.abs() > 64.0 {
@@ -89,9 +141,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     image::file_kind(&a.output).map_err(anyhow::Error::msg)?;
     let mut scene = crate::load_scene(a.scene.as_deref())?;
     apply_overrides(&mut scene, &a)?;
+    check_memory(&scene)?;
     if scene.render.engine == Engine::Raster {
         return run_raster(&scene, &a);
     }
+    let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::SeqCst));
     let t0 = Instant::now();
     let world = World::new(&scene);
     let build_s = t0.elapsed().as_secs_f64();
@@ -112,12 +166,35 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             b.set_position(done);
         }
     };
-    let opts = RenderOptions { threads: a.threads, progress: Some(&progress), cancel: None };
-    let out = illum_cpu::render(&scene, &world, &opts)?;
+    let opts = RenderOptions { threads: a.threads, progress: Some(&progress), cancel: Some(&CANCEL) };
+    let result = if a.layers {
+        illum_cpu::layers::render_layers(&scene, &world, &opts).map(|lo| {
+            let layers = lo.layers.clone();
+            (illum_cpu::RenderOutput { image: lo.beauty, rays: lo.rays, seconds: lo.seconds, threads: lo.threads }, Some(layers))
+        })
+    } else {
+        illum_cpu::render(&scene, &world, &opts).map(|o| (o, None))
+    };
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    image::save(&out.image, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?;
+    let (out, layers) = match result {
+        Ok(out) => out,
+        Err(RenderError::Cancelled(partial)) => {
+            if a.partial {
+                image::save(&partial, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?;
+                eprintln!("interrupted: wrote a PARTIAL image (unfinished tiles are black) → {}", a.output.display());
+            } else {
+                eprintln!("interrupted: nothing written ({} left as it was)", a.output.display());
+            }
+            std::process::exit(EXIT_INTERRUPTED);
+        }
+        Err(e) => return Err(e.into()),
+    };
+    match &layers {
+        Some(layers) => crate::layers_out::write(&out.image, layers, &a.output, r.exposure, r.tonemap)?,
+        None => image::save(&out.image, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?,
+    }
     eprintln!(
         "{}×{} {} ({}), {} spp, {} threads: {:.3} s render (+{:.3} s BVH), {:.2} M rays/s → {}",
         r.width,
@@ -137,6 +214,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 /// `--engine raster`: the GPU rasteriser, headless; the same image files as the CPU path.
 #[cfg(feature = "gpu")]
 fn run_raster(scene: &Scene, a: &Args) -> anyhow::Result<()> {
+    if a.layers {
+        bail!("--layers: the raster engine does not write per-term layers yet (use --engine trace or path)");
+    }
     let r = &scene.render;
     let out = illum_gpu::render(scene)?;
     image::save(&out.image, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?;

@@ -144,11 +144,90 @@ fn demo_writes_a_scene_that_renders_and_checks() {
 }
 
 #[test]
-fn unavailable_engine_is_refused_clearly() {
+fn unknown_engine_is_refused_clearly() {
+    // trace, path and raster are all implemented now: an unknown name is what is refused.
     let dir = tmpdir("engine");
-    std::fs::write(dir.join("s.toml"), BASE.replace("height = 24", "height = 24\nengine = \"path\"")).unwrap();
+    std::fs::write(dir.join("s.toml"), BASE.replace("height = 24", "height = 24\nengine = \"warp\"")).unwrap();
     let out = illum(&["render", "s.toml"], &dir);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1));
     assert!(err.contains("s.toml:4: render.engine:"), "{err}");
+}
+
+#[test]
+fn path_engine_renders_and_refuses_the_lecture_convention() {
+    let dir = tmpdir("path");
+    std::fs::write(dir.join("s.toml"), BASE).unwrap();
+    let out = illum(&["render", "s.toml", "--engine", "path", "--samples", "2", "-o", "p.png"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(dir.join("p.png").exists());
+    let out = illum(&["render", "s.toml", "--engine", "path", "--convention", "lecture"], &dir);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("physical"));
+    std::fs::write(dir.join("l.toml"), BASE.replace("height = 24", "height = 24\nengine = \"path\"\nconvention = \"lecture\"")).unwrap();
+    let out = illum(&["render", "l.toml"], &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(err.contains("l.toml:5: render.convention:") && err.contains("energy"), "{err}");
+}
+
+#[test]
+fn render_that_does_not_fit_in_memory_is_refused_before_allocating() {
+    let dir = tmpdir("mem");
+    let out = Command::new(env!("CARGO_BIN_EXE_illum"))
+        .args(["render", "--width", "4000", "--height", "4000", "-o", "m.png"])
+        .env("ILLUM_MAX_MEMORY", "100000000")
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("needs about") && err.contains("GiB"), "{err}");
+    assert!(!dir.join("m.png").exists());
+}
+
+#[test]
+fn sigint_stops_the_render_with_status_130_and_keeps_the_old_file() {
+    let dir = tmpdir("sigint");
+    std::fs::write(dir.join("out.png"), b"old").unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_illum"))
+        .args(["render", "--width", "3000", "--height", "3000", "--samples", "64", "-o", "out.png"])
+        .current_dir(&dir)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let sent = std::time::Instant::now();
+    Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let status = child.wait().unwrap();
+    // "Within a second": one pixel's work after the flag, plus process exit.
+    assert!(sent.elapsed().as_secs_f64() < 1.0, "took {:?}", sent.elapsed());
+    assert_eq!(status.code(), Some(130));
+    assert_eq!(std::fs::read(dir.join("out.png")).unwrap(), b"old");
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
+
+#[test]
+fn layers_exr_names_channels_as_blender_does_and_png_writes_one_file_per_layer() {
+    let dir = tmpdir("layers");
+    let out = illum(&["render", "--width", "40", "--height", "24", "--layers", "-o", "l.exr"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (w, h, chans) = illum_core::image::load_exr_channels(&dir.join("l.exr")).unwrap();
+    assert_eq!((w, h), (40, 24));
+    let names: Vec<&str> = chans.iter().map(|c| c.0.as_str()).collect();
+    for n in ["R", "G", "B", "diffuse.R", "specular.G", "ambient.B", "mirror.R", "normal.B", "depth.Y", "shadow.Y", "ao.Y"] {
+        assert!(names.contains(&n), "{n} missing from {names:?}");
+    }
+    // R = Σ additive layers' R, per pixel.
+    let ch = |n: &str| &chans.iter().find(|c| c.0 == n).unwrap().1;
+    for i in 0..(w * h) as usize {
+        let sum: f32 = ["emission.R", "ambient.R", "diffuse.R", "specular.R", "mirror.R"].iter().map(|n| ch(n)[i]).sum();
+        assert!((sum - ch("R")[i]).abs() <= 1e-6 * ch("R")[i].abs().max(1.0));
+    }
+    let out = illum(&["render", "--width", "40", "--height", "24", "--layers", "-o", "l.png"], &dir);
+    assert!(out.status.success());
+    for n in ["diffuse", "specular", "ambient", "normal", "depth", "ao"] {
+        assert!(dir.join(format!("l.{n}.png")).is_file(), "l.{n}.png");
+    }
 }

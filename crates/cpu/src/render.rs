@@ -10,6 +10,7 @@ use illum_core::image::Image;
 use illum_core::scene::{Engine, Scene};
 use rayon::prelude::*;
 
+use crate::path::PathTracer;
 use crate::sampling::{stratified_2d, Rng};
 use crate::trace::Tracer;
 use crate::world::World;
@@ -35,9 +36,10 @@ pub struct RenderOutput {
     pub threads: usize,
 }
 
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum RenderError {
-    Cancelled,
+    /// Stopped by the cancel flag; carries the tiles finished so far (the rest black).
+    Cancelled(Box<Image>),
     Unsupported(String),
     Threads(String),
 }
@@ -45,7 +47,7 @@ pub enum RenderError {
 impl std::fmt::Display for RenderError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            RenderError::Cancelled => write!(f, "render cancelled"),
+            RenderError::Cancelled(_) => write!(f, "render cancelled"),
             RenderError::Unsupported(s) | RenderError::Threads(s) => write!(f, "{s}"),
         }
     }
@@ -66,23 +68,73 @@ pub fn render(scene: &Scene, world: &World, opts: &RenderOptions) -> Result<Rend
             let tracer = Tracer::new(scene, world);
             render_with(scene, &tracer, opts)
         }
-        e => Err(RenderError::Unsupported(format!("engine \"{}\" is not available on the CPU in this version", e.name()))),
+        Engine::Path => {
+            let tracer = PathTracer::new(scene, world);
+            render_with(scene, &tracer, opts)
+        }
+        e => Err(RenderError::Unsupported(format!(
+            "engine \"{}\" is not available on the CPU in this version",
+            e.name()
+        ))),
     }
 }
 
 /// The frame loop over any integrator.
-pub fn render_with(scene: &Scene, integrator: &dyn Integrator, opts: &RenderOptions) -> Result<RenderOutput, RenderError> {
+pub fn render_with(
+    scene: &Scene,
+    integrator: &dyn Integrator,
+    opts: &RenderOptions,
+) -> Result<RenderOutput, RenderError> {
     let start = Instant::now();
+    let sample = |o: Vec3, d: Vec3, rng: &mut Rng, rays: &mut u64| {
+        let l = integrator.radiance(o, d, rng, rays);
+        // A NaN or Inf never reaches a pixel: such a sample is dropped (counted as 0).
+        if l.is_finite() {
+            l
+        } else {
+            Vec3::ZERO
+        }
+    };
+    let (w, h) = (scene.render.width, scene.render.height);
+    let to_image = |px: Vec<Vec3>| Image { width: w, height: h, pixels: px };
+    match frame_loop(scene, opts, &sample)? {
+        Frame::Done { pixels, rays, threads } => {
+            Ok(RenderOutput { image: to_image(pixels), rays, seconds: start.elapsed().as_secs_f64(), threads })
+        }
+        Frame::Cancelled(pixels) => Err(RenderError::Cancelled(Box::new(to_image(pixels)))),
+    }
+}
+
+/// What the frame loop produced: every pixel (image order), or the finished tiles.
+pub(crate) enum Frame<T> {
+    Done { pixels: Vec<T>, rays: u64, threads: usize },
+    Cancelled(Vec<T>),
+}
+
+/// The tiled, parallel, reproducible loop over pixels and samples, for any per-sample value
+/// (radiance, or radiance split into layers); the pixel is the mean of its samples.
+pub(crate) fn frame_loop<T>(
+    scene: &Scene,
+    opts: &RenderOptions,
+    sample: &(dyn Fn(Vec3, Vec3, &mut Rng, &mut u64) -> T + Sync),
+) -> Result<Frame<T>, RenderError>
+where
+    T: Copy + Default + Send + std::ops::AddAssign + std::ops::Mul<f32, Output = T>,
+{
     let (w, h) = (scene.render.width, scene.render.height);
     let frame = scene.camera.frame(w, h);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build().map_err(|e| RenderError::Threads(e.to_string()))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .map_err(|e| RenderError::Threads(e.to_string()))?;
     let threads = pool.current_num_threads();
-    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
+    let tiles: Vec<(u32, u32)> =
+        (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
     let done = AtomicU64::new(0);
     let total = w as u64 * h as u64;
     let rays = AtomicU64::new(0);
     let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-    let results: Vec<Option<Vec<Vec3>>> = pool.install(|| {
+    let results: Vec<Option<Vec<T>>> = pool.install(|| {
         tiles
             .par_iter()
             .map(|&(tx, ty)| {
@@ -90,7 +142,7 @@ pub fn render_with(scene: &Scene, integrator: &dyn Integrator, opts: &RenderOpti
                     return None;
                 }
                 let mut local_rays = 0u64;
-                let px = render_tile(scene, &frame, integrator, tx, ty, &mut local_rays);
+                let px = render_tile(scene, &frame, sample, tx, ty, &mut local_rays, &cancelled)?;
                 rays.fetch_add(local_rays, Ordering::Relaxed);
                 let n = done.fetch_add(px.len() as u64, Ordering::Relaxed) + px.len() as u64;
                 if let Some(p) = opts.progress {
@@ -100,23 +152,35 @@ pub fn render_with(scene: &Scene, integrator: &dyn Integrator, opts: &RenderOpti
             })
             .collect()
     });
-    if cancelled() || results.iter().any(|r| r.is_none()) {
-        return Err(RenderError::Cancelled);
-    }
-    let mut image = Image::new(w, h);
+    let complete = results.iter().all(|r| r.is_some());
+    let mut pixels = vec![T::default(); w as usize * h as usize];
     for (&(tx, ty), px) in tiles.iter().zip(results) {
-        let px = px.unwrap_or_default();
+        let Some(px) = px else { continue };
         let (x0, y0) = (tx * TILE, ty * TILE);
         let tw = TILE.min(w - x0);
         for (k, v) in px.into_iter().enumerate() {
             let (x, y) = (x0 + k as u32 % tw, y0 + k as u32 / tw);
-            image.set(x, y, v);
+            pixels[(y * w + x) as usize] = v;
         }
     }
-    Ok(RenderOutput { image, rays: rays.into_inner(), seconds: start.elapsed().as_secs_f64(), threads })
+    if !complete {
+        return Ok(Frame::Cancelled(pixels));
+    }
+    Ok(Frame::Done { pixels, rays: rays.into_inner(), threads })
 }
 
-fn render_tile(scene: &Scene, frame: &CameraFrame, integrator: &dyn Integrator, tx: u32, ty: u32, rays: &mut u64) -> Vec<Vec3> {
+fn render_tile<T>(
+    scene: &Scene,
+    frame: &CameraFrame,
+    sample: &(dyn Fn(Vec3, Vec3, &mut Rng, &mut u64) -> T + Sync),
+    tx: u32,
+    ty: u32,
+    rays: &mut u64,
+    cancelled: &dyn Fn() -> bool,
+) -> Option<Vec<T>>
+where
+    T: Copy + Default + std::ops::AddAssign + std::ops::Mul<f32, Output = T>,
+{
     let (w, h) = (scene.render.width, scene.render.height);
     let (x0, y0) = (tx * TILE, ty * TILE);
     let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
@@ -124,8 +188,11 @@ fn render_tile(scene: &Scene, frame: &CameraFrame, integrator: &dyn Integrator, 
     let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
     for y in y0..y1 {
         for x in x0..x1 {
+            if cancelled() {
+                return None;
+            }
             let pixel = y as u64 * w as u64 + x as u64;
-            let mut sum = Vec3::ZERO;
+            let mut sum = T::default();
             for s in 0..spp {
                 let mut rng = Rng::new(scene.render.seed, pixel, s as u64);
                 let off = if spp == 1 {
@@ -135,12 +202,17 @@ fn render_tile(scene: &Scene, frame: &CameraFrame, integrator: &dyn Integrator, 
                 };
                 let dir = frame.direction(x as f32 + off.x, y as f32 + off.y);
                 *rays += 1;
-                let l = integrator.radiance(frame.origin, dir, &mut rng, rays);
-                // A NaN or Inf never reaches a pixel: such a sample is dropped (counted as 0).
-                sum += if l.is_finite() { l } else { Vec3::ZERO };
+                sum += sample(frame.origin, dir, &mut rng, rays);
             }
-            out.push(sum / spp as f32);
+            out.push(sum * (1.0 / spp as f32));
         }
     }
-    out
+    Some(out)
+}
+
+/// Bytes the CPU frame loop needs for a W×H frame: the tile results and the image (f32 RGB
+/// each) and the 8-bit copy a PNG writer makes.
+pub fn frame_bytes(width: u32, height: u32) -> u64 {
+    let px = width as u64 * height as u64;
+    px * (12 + 12 + 3)
 }

@@ -14,7 +14,10 @@ use crate::shading::{Convention, Material, Model};
 use crate::tonemap::Tonemap;
 
 /// Engines this build can run; the others are refused at load time with a clear message.
-pub const IMPLEMENTED_ENGINES: [&str; 2] = ["trace", "raster"];
+pub const IMPLEMENTED_ENGINES: [&str; 3] = ["trace", "path", "raster"];
+
+/// Why `engine = "path"` refuses `convention = "lecture"` (also used by the CLI).
+pub const PATH_NEEDS_PHYSICAL: &str = "the \"path\" engine needs convention = \"physical\": a path tracer solves the rendering equation, which needs energy-conserving BRDFs, and the lecture's terms are not one (ρd·(N·L) without 1/π reflects π times the light it receives, and the ambient term is added per light), so every bounce would add energy and the image would not converge";
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
@@ -81,7 +84,7 @@ pub fn load_str(text: &str, file: &str, format: Format, base_dir: Option<&Path>)
     }
     top.finish()?;
 
-    let scene = Scene { render, camera, ambient, materials, objects, lights, source: None, warnings };
+    let scene = Scene { render, camera, ambient, materials, declared_materials: declared, objects, lights, source: None, warnings };
     if scene.ambient.irradiance == AmbientIrradiance::Auto {
         if let Err(msg) = crate::ambient::check_auto(&scene) {
             let off = root_key_offset(&root, "ambient");
@@ -105,7 +108,8 @@ fn read_render(t: &Table) -> Result<RenderSettings, SceneError> {
     let d = RenderSettings::default();
     let engine_name = t.choice("engine", "trace", &Engine::NAMES)?;
     if !IMPLEMENTED_ENGINES.contains(&engine_name.as_str()) {
-        return Err(t.err("engine", format!("engine \"{engine_name}\" is not available in this version of illum (available: \"trace\", \"raster\")")));
+        let list: Vec<String> = IMPLEMENTED_ENGINES.iter().map(|e| format!("\"{e}\"")).collect();
+        return Err(t.err("engine", format!("engine \"{engine_name}\" is not available in this version of illum (available: {})", list.join(", "))));
     }
     let r = RenderSettings {
         width: t.int_in("width", d.width as i64, 1, 16384)? as u32,
@@ -121,6 +125,9 @@ fn read_render(t: &Table) -> Result<RenderSettings, SceneError> {
         light_samples: t.int_in("light_samples", d.light_samples as i64, 1, 1 << 16)? as u32,
     };
     t.finish()?;
+    if r.engine == Engine::Path && r.convention == Convention::Lecture {
+        return Err(t.err("convention", PATH_NEEDS_PHYSICAL));
+    }
     Ok(r)
 }
 
@@ -245,7 +252,10 @@ fn read_object(
             let mat = material_index(t, materials, declared, true)?.unwrap_or(0);
             let point = t.vec3("point", Some(Vec3::ZERO))?;
             let normal = t.direction("normal", None)?;
-            (Shape::Plane { point: m.transform_point3(point), normal: (normal_m * normal).normalize() }, mat)
+            let n = normal_m * normal;
+            // Keep an already-unit normal bit for bit (saved scenes round-trip exactly).
+            let n = if (n.length() - 1.0).abs() < 1e-6 { n } else { n.normalize() };
+            (Shape::Plane { point: m.transform_point3(point), normal: n }, mat)
         }
         "quad" => {
             let mat = material_index(t, materials, declared, true)?.unwrap_or(0);
@@ -264,7 +274,15 @@ fn read_object(
             let smooth = t.bool("smooth", true)?;
             let path = base.join(&file);
             let opts = obj::MeshOptions { smooth, world_from_object: m, material_override: over };
-            let mesh: Mesh = obj::load(&path, &opts, materials, warnings).map_err(|e| t.err("file", e))?;
+            let mut mesh: Mesh = obj::load(&path, &opts, materials, warnings).map_err(|e| t.err("file", e))?;
+            mesh.source = Some(super::MeshSource {
+                file,
+                smooth,
+                translate,
+                rotate,
+                scale,
+                material: over.map(|i| materials[i as usize].name.clone()),
+            });
             (Shape::Mesh(Arc::new(mesh)), over.unwrap_or(0))
         }
     };
@@ -292,7 +310,7 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
                 let inner = t.num_in("inner", Some(0.75 * cutoff), &format!("in 0 ..< cutoff = {cutoff} (degrees)"), |x| {
                     (0.0..cutoff).contains(&x)
                 })?;
-                Falloff::Smooth { inner: (inner as f32).to_radians() }
+                Falloff::Smooth { inner: inner.to_radians() as f32 } // f64 first: exact round trip
             } else {
                 if t.has("inner") {
                     return Err(t.err("inner", "applies only with falloff = \"smooth\""));
@@ -302,7 +320,7 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
             LightKind::Spot {
                 position: t.vec3("position", None)?,
                 direction: t.direction("direction", None)?,
-                cutoff: (cutoff as f32).to_radians(),
+                cutoff: cutoff.to_radians() as f32,
                 exponent: t.num_in("exponent", Some(0.0), "≥ 0", |x| x >= 0.0)? as f32,
                 power: power(t)?,
                 falloff,
