@@ -855,6 +855,10 @@ mod tests {
         // Centre, nudged along the front normal edge1 × edge2 = +y.
         assert!((Vec3::from_array(l[0].position) - Vec3::new(0.2, 3.0, 0.25)).length() < 1e-3);
         assert!(l[0].position[1] > 3.0);
+        // It casts shadows through a cube of six shadow views, as a point light does.
+        let data = SceneData::new(&scene);
+        let last = data.lights.last().expect("lights");
+        assert_eq!((last.shadows, last.shadow_count), (1, 6));
     }
 
     #[test]

@@ -17,13 +17,12 @@
 
 use glam::Vec3;
 use illum_core::camera::CameraFrame;
-use illum_core::light::LightKind;
 use illum_core::scene::Scene;
 
 use wgpu::util::DeviceExt;
 
 use crate::raster::{module_from, shadow_source, storage, GpuVertex, SceneData, DEPTH_FORMAT, PROXY_VERTICES};
-use crate::shading::GpuLight;
+use crate::shading::{v3, GpuLight, LIGHT_POINT, LIGHT_SPOT};
 
 pub const SHADOW_WGSL: &str = include_str!("shadow.wgsl");
 pub const LOOKUP_WGSL: &str = include_str!("lookup.wgsl");
@@ -123,24 +122,26 @@ pub fn shadow_views(scene: &Scene, lights: &mut [GpuLight]) -> Vec<GpuShadowView
     // 1e-4 of the scene's size: occluders nearer a light than that cast no shadow.
     let near = bounds.map(|(_, r)| 1e-4 * r.max(1e-3)).unwrap_or(1e-4);
     let mut views = Vec::new();
-    for (gl, l) in lights.iter_mut().zip(&scene.lights) {
-        if !l.shadows {
+    // Over the GPU lights, so that the point lights standing in for area lights get maps too.
+    for gl in lights.iter_mut() {
+        if gl.shadows == 0 {
             continue;
         }
+        let (position, direction) = (v3(gl.position), v3(gl.direction));
         let start = views.len() as u32;
-        match &l.kind {
-            LightKind::Point { position, .. } => views.extend(cube(*position, near)),
-            LightKind::Spot { position, direction, cutoff, .. } => {
+        match gl.kind {
+            LIGHT_POINT => views.extend(cube(position, near)),
+            LIGHT_SPOT => {
                 // Both falloffs are zero beyond the cutoff, so the cone is the view.
-                let outer = *cutoff;
+                let outer = gl.cutoff;
                 if outer <= 60f32.to_radians() {
-                    let f = frame_along(*position, direction.normalize(), (outer + 2f32.to_radians()).tan());
+                    let f = frame_along(position, direction.normalize(), (outer + 2f32.to_radians()).tan());
                     views.push(perspective(&f, near));
                 } else {
-                    views.extend(cube(*position, near));
+                    views.extend(cube(position, near));
                 }
             }
-            LightKind::Directional { direction, .. } => match bounds {
+            _ => match bounds {
                 Some((c, r)) => views.push(ortho(direction.normalize(), c, r)),
                 None => continue, // only infinite planes: nothing finite casts a shadow
             },
