@@ -35,7 +35,8 @@ pub struct Args {
     /// Samples per pixel: 1 = one ray through each pixel centre, >1 = stratified jitter
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1048576))]
     samples: Option<u32>,
-    /// Engine: trace (CPU ray tracer) or path (CPU path tracer, physical convention only)
+    /// Engine: trace (CPU ray tracer), path (CPU path tracer, physical convention only) or raster
+    /// (GPU rasteriser, wgpu)
     #[arg(long)]
     engine: Option<String>,
     /// Convention: physical (energy-normalised) or lecture (the slides' equations)
@@ -116,8 +117,8 @@ fn apply_overrides(s: &mut Scene, a: &Args) -> anyhow::Result<()> {
         r.engine = match Engine::parse(e) {
             Some(Engine::Trace) => Engine::Trace,
             Some(Engine::Path) => Engine::Path,
-            Some(other) => bail!("--engine {}: not available in this version of illum (available: trace, path)", other.name()),
-            None => bail!("--engine {e}: unknown engine (available: trace, path)"),
+            Some(Engine::Raster) => Engine::Raster,
+            None => bail!("--engine {e}: unknown engine (available: trace, path, raster)"),
         };
     }
     if let Some(c) = &a.convention {
@@ -146,6 +147,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let mut scene = crate::load_scene_with(a.scene.as_deref(), &a.sets)?;
     apply_overrides(&mut scene, &a)?;
     check_memory(&scene)?;
+    if scene.render.engine == Engine::Raster {
+        return run_raster(&scene, &a);
+    }
     let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::SeqCst));
     let t0 = Instant::now();
     let world = World::new(&scene);
@@ -210,4 +214,31 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         a.output.display()
     );
     Ok(())
+}
+
+/// `--engine raster`: the GPU rasteriser, headless; the same image files as the CPU path.
+#[cfg(feature = "gpu")]
+fn run_raster(scene: &Scene, a: &Args) -> anyhow::Result<()> {
+    if a.layers {
+        bail!("--layers: the raster engine does not write per-term layers yet (use --engine trace or path)");
+    }
+    let r = &scene.render;
+    let out = illum_gpu::render(scene)?;
+    image::save(&out.image, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?;
+    eprintln!(
+        "{}×{} raster ({}), {} samples, on {}: {:.3} s → {}",
+        r.width,
+        r.height,
+        r.convention.name(),
+        r.samples,
+        out.adapter,
+        out.seconds,
+        a.output.display()
+    );
+    Ok(())
+}
+
+#[cfg(not(feature = "gpu"))]
+fn run_raster(_: &Scene, _: &Args) -> anyhow::Result<()> {
+    bail!("engine \"raster\": this illum was built without the `gpu` feature (rebuild with default features)")
 }

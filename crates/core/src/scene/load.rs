@@ -14,7 +14,7 @@ use crate::shading::{Convention, Material, Model};
 use crate::tonemap::Tonemap;
 
 /// Engines this build can run; the others are refused at load time with a clear message.
-pub const IMPLEMENTED_ENGINES: [&str; 2] = ["trace", "path"];
+pub const IMPLEMENTED_ENGINES: [&str; 3] = ["trace", "path", "raster"];
 
 /// Why `engine = "path"` refuses `convention = "lecture"` (also used by the CLI).
 pub const PATH_NEEDS_PHYSICAL: &str = "the \"path\" engine needs convention = \"physical\": a path tracer solves the rendering equation, which needs energy-conserving BRDFs, and the lecture's terms are not one (ρd·(N·L) without 1/π reflects π times the light it receives, and the ambient term is added per light), so every bounce would add energy and the image would not converge";
