@@ -48,7 +48,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         Some(n) => (PathBuf::from(format!("<displaced sphere, {n} triangles>")), bench::displaced_sphere_scene(n)),
         None => {
             let path = a.scene.clone().unwrap_or_else(default_scene);
-            let scene = crate::load_scene(Some(&path)).with_context(|| format!("loading benchmark scene {}", path.display()))?;
+            let scene = crate::load_scene(Some(&path))
+                .with_context(|| format!("loading benchmark scene {}", path.display()))?;
             (path, scene)
         }
     };
@@ -93,7 +94,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     row("primary Mrays/s", |t| t.primary_mrays);
     row("shadow Mrays/s", |t| t.shadow_mrays);
     row("AO Mrays/s", |t| t.ao_mrays);
-    println!("  full render: {:.4} s ({}×{}, {} spp)", r.render_s, scene.render.width, scene.render.height, scene.render.samples);
+    println!(
+        "  full render: {:.4} s ({}×{}, {} spp)",
+        r.render_s, scene.render.width, scene.render.height, scene.render.samples
+    );
     println!("  (ratios are illum/baseline: for build seconds lower is better, for rays/s higher is better)");
     if r.embree.is_none() {
         println!("  (Embree: build with --features embree-baseline, needs libembree-dev)");

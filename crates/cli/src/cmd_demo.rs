@@ -6,7 +6,9 @@ use anyhow::{bail, Context};
 use illum_core::demo;
 
 #[derive(clap::Args)]
-#[command(after_help = "Examples:\n  illum demo --list\n  illum demo spheres -o spheres.toml\n  illum render spheres.toml")]
+#[command(
+    after_help = "Examples:\n  illum demo --list\n  illum demo spheres -o spheres.toml\n  illum render spheres.toml"
+)]
 pub struct Args {
     /// Name of the built-in scene (see --list)
     name: Option<String>,

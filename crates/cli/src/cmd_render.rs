@@ -14,7 +14,9 @@ use illum_cpu::render::RenderError;
 use illum_cpu::{RenderOptions, World};
 
 #[derive(clap::Args)]
-#[command(after_help = "Flags override the scene file's [render] table.\n\nExamples:\n  illum render                                  # built-in `spheres` demo → illum.png\n  illum render scene.toml -o out.exr            # linear radiance (W/(m²·sr)), unscaled\n  illum render scene.toml -o out.png --samples 16 --width 1920 --height 1080\n  illum render scene.toml --convention lecture --exposure -1 --tonemap aces\n  illum render scene.toml --set materials.0.shininess=64 --set lights.0.power=20\n  illum render model.glb -o model.png           # a glTF 2.0 file as a whole scene (docs/gltf.md)")]
+#[command(
+    after_help = "Flags override the scene file's [render] table.\n\nExamples:\n  illum render                                  # built-in `spheres` demo → illum.png\n  illum render scene.toml -o out.exr            # linear radiance (W/(m²·sr)), unscaled\n  illum render scene.toml -o out.png --samples 16 --width 1920 --height 1080\n  illum render scene.toml --convention lecture --exposure -1 --tonemap aces\n  illum render scene.toml --set materials.0.shininess=64 --set lights.0.power=20\n  illum render model.glb -o model.png           # a glTF 2.0 file as a whole scene (docs/gltf.md)"
+)]
 pub struct Args {
     /// Scene file (.toml or .json), or a .gltf/.glb model rendered as a whole scene; absent: the built-in `spheres` demo
     scene: Option<PathBuf>,
@@ -86,7 +88,8 @@ fn available_memory() -> Option<u64> {
 fn check_memory(scene: &Scene) -> anyhow::Result<()> {
     // ~80 bytes per triangle for the BVH and shading data (measured 74.5 B/tri on the bunny),
     // plus the scene's own copy of positions and indices (~40 B/tri).
-    let need = illum_cpu::render::frame_bytes(scene.render.width, scene.render.height) + scene.triangle_count() as u64 * 120;
+    let need =
+        illum_cpu::render::frame_bytes(scene.render.width, scene.render.height) + scene.triangle_count() as u64 * 120;
     if let Some(avail) = available_memory() {
         if need > avail {
             bail!(
@@ -122,7 +125,8 @@ fn apply_overrides(s: &mut Scene, a: &Args) -> anyhow::Result<()> {
         };
     }
     if let Some(c) = &a.convention {
-        r.convention = Convention::parse(c).with_context(|| format!("--convention {c}: must be physical or lecture"))?;
+        r.convention =
+            Convention::parse(c).with_context(|| format!("--convention {c}: must be physical or lecture"))?;
     }
     if r.engine == Engine::Path && r.convention == Convention::Lecture {
         bail!("--engine/--convention: {}", illum_core::scene::PATH_NEEDS_PHYSICAL);
@@ -160,9 +164,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let bar = (std::io::stderr().is_terminal() && work >= 2_000_000).then(|| {
         let b = indicatif::ProgressBar::new(r.width as u64 * r.height as u64);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} rendering [{bar:40}] {percent:>3}%  {elapsed} (eta {eta})")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-                .progress_chars("=> "),
+            indicatif::ProgressStyle::with_template(
+                "{spinner} rendering [{bar:40}] {percent:>3}%  {elapsed} (eta {eta})",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
         );
         b
     });
@@ -175,7 +181,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let result = if a.layers {
         illum_cpu::layers::render_layers(&scene, &world, &opts).map(|lo| {
             let layers = lo.layers.clone();
-            (illum_cpu::RenderOutput { image: lo.beauty, rays: lo.rays, seconds: lo.seconds, threads: lo.threads }, Some(layers))
+            (
+                illum_cpu::RenderOutput { image: lo.beauty, rays: lo.rays, seconds: lo.seconds, threads: lo.threads },
+                Some(layers),
+            )
         })
     } else {
         illum_cpu::render(&scene, &world, &opts).map(|o| (o, None))

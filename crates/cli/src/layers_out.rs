@@ -33,7 +33,8 @@ fn display(l: &LayerImage) -> (Image, bool) {
 pub fn write(beauty: &Image, layers: &[LayerImage], out: &Path, exposure: f32, tonemap: Tonemap) -> anyhow::Result<()> {
     match image::file_kind(out).map_err(anyhow::Error::msg)? {
         FileKind::Exr => {
-            let named: Vec<NamedLayer> = layers.iter().map(|l| NamedLayer { name: l.name, scalar: l.scalar, image: &l.image }).collect();
+            let named: Vec<NamedLayer> =
+                layers.iter().map(|l| NamedLayer { name: l.name, scalar: l.scalar, image: &l.image }).collect();
             image::save_exr_layers(beauty, &named, out).map_err(anyhow::Error::msg)?;
         }
         FileKind::Png => {
@@ -63,7 +64,11 @@ pub fn terms_sheet(layers: &[LayerImage], path: &Path, exposure: f32, tonemap: T
     let (Some(a), Some(d), Some(sp)) = (get("ambient"), get("diffuse"), get("specular")) else {
         anyhow::bail!("the terms sheet needs the ambient, diffuse and specular layers");
     };
-    let sum = Image { width: a.width, height: a.height, pixels: (0..a.pixels.len()).map(|i| a.pixels[i] + d.pixels[i] + sp.pixels[i]).collect() };
+    let sum = Image {
+        width: a.width,
+        height: a.height,
+        pixels: (0..a.pixels.len()).map(|i| a.pixels[i] + d.pixels[i] + sp.pixels[i]).collect(),
+    };
     let k = a.width.div_ceil(PANEL_MAX_W).max(1);
     let (pw, ph) = (a.width / k, a.height / k);
     // Box-filter in linear radiance, then tone map: the panel shows what a smaller render would.
@@ -82,7 +87,8 @@ pub fn terms_sheet(layers: &[LayerImage], path: &Path, exposure: f32, tonemap: T
         }
         small.to_srgb8(exposure, tonemap)
     };
-    let panels = [(panel(a), "Ambient"), (panel(d), "Diffuse"), (panel(sp), "Specular"), (panel(&sum), "Phong reflection")];
+    let panels =
+        [(panel(a), "Ambient"), (panel(d), "Diffuse"), (panel(sp), "Specular"), (panel(&sum), "Phong reflection")];
     let ops = ["+", "+", "="];
     let (gap, margin, label_h) = (48u32, 16u32, 40u32);
     let w = margin * 2 + 4 * pw + 3 * gap;
@@ -96,7 +102,14 @@ pub fn terms_sheet(layers: &[LayerImage], path: &Path, exposure: f32, tonemap: T
             buf[dst..dst + (pw * 3) as usize].copy_from_slice(&px[src..src + (pw * 3) as usize]);
         }
         let (tw, _) = text_size(label, 2);
-        draw_text(&mut buf, (w, h), ((x0 + pw / 2) as i32 - tw as i32 / 2, (margin + ph + 12) as i32), label, 2, [235, 235, 235]);
+        draw_text(
+            &mut buf,
+            (w, h),
+            ((x0 + pw / 2) as i32 - tw as i32 / 2, (margin + ph + 12) as i32),
+            label,
+            2,
+            [235, 235, 235],
+        );
         if let Some(op) = ops.get(i) {
             let (ow, oh) = text_size(op, 4);
             let cx = (x0 + pw + gap / 2) as i32 - ow as i32 / 2;

@@ -107,7 +107,8 @@ fn render_writes_png_and_exr_and_prints_one_summary_line() {
     let dir = tmpdir("render");
     std::fs::write(dir.join("s.toml"), BASE).unwrap();
     for out_name in ["a.png", "a.exr"] {
-        let out = illum(&["render", "s.toml", "-o", out_name, "--width", "40", "--samples", "2", "--threads", "1"], &dir);
+        let out =
+            illum(&["render", "s.toml", "-o", out_name, "--width", "40", "--samples", "2", "--threads", "1"], &dir);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "{err}");
         assert_eq!(err.lines().count(), 1, "{err}");
@@ -164,7 +165,11 @@ fn path_engine_renders_and_refuses_the_lecture_convention() {
     let out = illum(&["render", "s.toml", "--engine", "path", "--convention", "lecture"], &dir);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("physical"));
-    std::fs::write(dir.join("l.toml"), BASE.replace("height = 24", "height = 24\nengine = \"path\"\nconvention = \"lecture\"")).unwrap();
+    std::fs::write(
+        dir.join("l.toml"),
+        BASE.replace("height = 24", "height = 24\nengine = \"path\"\nconvention = \"lecture\""),
+    )
+    .unwrap();
     let out = illum(&["render", "l.toml"], &dir);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1));
@@ -216,13 +221,16 @@ fn layers_exr_names_channels_as_blender_does_and_png_writes_one_file_per_layer()
     let (w, h, chans) = illum_core::image::load_exr_channels(&dir.join("l.exr")).unwrap();
     assert_eq!((w, h), (40, 24));
     let names: Vec<&str> = chans.iter().map(|c| c.0.as_str()).collect();
-    for n in ["R", "G", "B", "diffuse.R", "specular.G", "ambient.B", "mirror.R", "normal.B", "depth.Y", "shadow.Y", "ao.Y"] {
+    for n in
+        ["R", "G", "B", "diffuse.R", "specular.G", "ambient.B", "mirror.R", "normal.B", "depth.Y", "shadow.Y", "ao.Y"]
+    {
         assert!(names.contains(&n), "{n} missing from {names:?}");
     }
     // R = Σ additive layers' R, per pixel.
     let ch = |n: &str| &chans.iter().find(|c| c.0 == n).unwrap().1;
     for i in 0..(w * h) as usize {
-        let sum: f32 = ["emission.R", "ambient.R", "diffuse.R", "specular.R", "mirror.R"].iter().map(|n| ch(n)[i]).sum();
+        let sum: f32 =
+            ["emission.R", "ambient.R", "diffuse.R", "specular.R", "mirror.R"].iter().map(|n| ch(n)[i]).sum();
         assert!((sum - ch("R")[i]).abs() <= 1e-6 * ch("R")[i].abs().max(1.0));
     }
     let out = illum(&["render", "--width", "40", "--height", "24", "--layers", "-o", "l.png"], &dir);

@@ -90,7 +90,9 @@ pub fn estimate(scene: &Scene) -> Result<AutoAmbient, String> {
     for l in &scene.lights {
         let phi = match &l.kind {
             LightKind::Point { power, .. } => *power as f64,
-            LightKind::Spot { cutoff, exponent, power, falloff, .. } => spot_flux(*power, *cutoff, *exponent, *falloff) as f64,
+            LightKind::Spot { cutoff, exponent, power, falloff, .. } => {
+                spot_flux(*power, *cutoff, *exponent, *falloff) as f64
+            }
             LightKind::Directional { irradiance, .. } => {
                 *irradiance as f64 * std::f64::consts::PI * bounds_radius * bounds_radius
             }

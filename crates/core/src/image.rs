@@ -64,7 +64,8 @@ fn temp_beside(path: &Path) -> PathBuf {
 /// Writes `write(tmp)` to a temporary file beside `path`, then renames it over `path`.
 pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
     let tmp = temp_beside(path);
-    let r = write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot write: {e}", path.display())));
+    let r = write(&tmp)
+        .and_then(|_| std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot write: {e}", path.display())));
     if r.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
@@ -77,8 +78,15 @@ pub fn save(img: &Image, path: &Path, exposure: f32, tonemap: Tonemap) -> Result
     write_atomically(path, |tmp| match kind {
         FileKind::Png => {
             let bytes = img.to_srgb8(exposure, tonemap);
-            ::image::save_buffer_with_format(tmp, &bytes, img.width, img.height, ::image::ExtendedColorType::Rgb8, ::image::ImageFormat::Png)
-                .map_err(|e| format!("{}: cannot write PNG: {e}", path.display()))
+            ::image::save_buffer_with_format(
+                tmp,
+                &bytes,
+                img.width,
+                img.height,
+                ::image::ExtendedColorType::Rgb8,
+                ::image::ImageFormat::Png,
+            )
+            .map_err(|e| format!("{}: cannot write PNG: {e}", path.display()))
         }
         FileKind::Exr => {
             let w = img.width as usize;
@@ -113,7 +121,16 @@ pub fn load(path: &Path) -> Result<Image, String> {
         FileKind::Png => {
             let img = ::image::open(path).map_err(|e| format!("{}: cannot read PNG: {e}", path.display()))?.to_rgb8();
             let (w, h) = img.dimensions();
-            let pixels = img.pixels().map(|p| Vec3::new(srgb_decode(p[0] as f32 / 255.0), srgb_decode(p[1] as f32 / 255.0), srgb_decode(p[2] as f32 / 255.0))).collect();
+            let pixels = img
+                .pixels()
+                .map(|p| {
+                    Vec3::new(
+                        srgb_decode(p[0] as f32 / 255.0),
+                        srgb_decode(p[1] as f32 / 255.0),
+                        srgb_decode(p[2] as f32 / 255.0),
+                    )
+                })
+                .collect();
             Ok(Image { width: w, height: h, pixels })
         }
         FileKind::Exr => {
@@ -121,7 +138,9 @@ pub fn load(path: &Path) -> Result<Image, String> {
             let img = exr::prelude::read_first_rgba_layer_from_file(
                 path,
                 |res, _| Image::new(res.width() as u32, res.height() as u32),
-                |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| img.set(pos.x() as u32, pos.y() as u32, Vec3::new(r, g, b)),
+                |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                    img.set(pos.x() as u32, pos.y() as u32, Vec3::new(r, g, b))
+                },
             )
             .map_err(|e| format!("{}: cannot read EXR: {e}", path.display()))?;
             Ok(img.layer_data.channel_data.pixels)
@@ -151,7 +170,11 @@ mod tests {
         let p = dir.join("a.exr");
         save(&img, &p, 3.0, Tonemap::Aces).unwrap();
         assert_eq!(load(&p).unwrap(), img);
-        let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().contains("illum-tmp")).collect();
+        let leftovers: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains("illum-tmp"))
+            .collect();
         assert!(leftovers.is_empty());
         std::fs::remove_dir_all(&dir).unwrap();
     }
@@ -163,7 +186,8 @@ pub const MAX_SIDE: usize = 16384;
 /// Refuses EXRs whose header declares an image larger than illum handles, before the reader
 /// allocates (found by fuzzing: a header with absurd sizes made the reader run for minutes).
 fn check_exr_size(path: &Path) -> Result<(), String> {
-    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| format!("{}: cannot read EXR: {e}", path.display()))?;
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| format!("{}: cannot read EXR: {e}", path.display()))?;
     for h in meta.headers.iter() {
         let s = h.layer_size;
         let blocks = h.chunk_count;
@@ -192,7 +216,9 @@ pub struct NamedLayer<'a> {
 pub fn save_exr_layers(beauty: &Image, layers: &[NamedLayer], path: &Path) -> Result<(), String> {
     use exr::prelude::*;
     let (w, h) = (beauty.width as usize, beauty.height as usize);
-    let chan = |name: String, img: &self::Image, c: usize| AnyChannel::new(name.as_str(), FlatSamples::F32(img.pixels.iter().map(|p| p[c]).collect()));
+    let chan = |name: String, img: &self::Image, c: usize| {
+        AnyChannel::new(name.as_str(), FlatSamples::F32(img.pixels.iter().map(|p| p[c]).collect()))
+    };
     let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
     for (c, n) in ["R", "G", "B"].iter().enumerate() {
         list.push(chan(n.to_string(), beauty, c));
@@ -210,7 +236,12 @@ pub fn save_exr_layers(beauty: &Image, layers: &[NamedLayer], path: &Path) -> Re
         }
     }
     let layer = Layer::new((w, h), LayerAttributes::default(), Encoding::SMALL_LOSSLESS, AnyChannels::sort(list));
-    write_atomically(path, |tmp| exr::prelude::Image::from_layer(layer).write().to_file(tmp).map_err(|e| format!("{}: cannot write EXR: {e}", path.display())))
+    write_atomically(path, |tmp| {
+        exr::prelude::Image::from_layer(layer)
+            .write()
+            .to_file(tmp)
+            .map_err(|e| format!("{}: cannot write EXR: {e}", path.display()))
+    })
 }
 
 /// Reads every f32 channel of an EXR's first part by name (for tests and tools).
@@ -226,7 +257,12 @@ pub fn load_exr_channels(path: &Path) -> Result<ExrChannels, String> {
         .channel_data
         .list
         .iter()
-        .map(|c| (c.name.to_string(), (0..c.sample_data.len()).map(|i| c.sample_data.value_by_flat_index(i).to_f32()).collect()))
+        .map(|c| {
+            (
+                c.name.to_string(),
+                (0..c.sample_data.len()).map(|i| c.sample_data.value_by_flat_index(i).to_f32()).collect(),
+            )
+        })
         .collect();
     Ok((size.width() as u32, size.height() as u32, chans))
 }

@@ -36,7 +36,13 @@ fn benches(c: &mut Criterion) {
     let otris: Vec<obvhs::triangle::Triangle> =
         tris.iter().map(|t| obvhs::triangle::Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
     g.bench_function("obvhs", |b| {
-        b.iter(|| obvhs::cwbvh::builder::build_cwbvh_from_tris(&otris, obvhs::BvhBuildParams::medium_build(), &mut Default::default()))
+        b.iter(|| {
+            obvhs::cwbvh::builder::build_cwbvh_from_tris(
+                &otris,
+                obvhs::BvhBuildParams::medium_build(),
+                &mut Default::default(),
+            )
+        })
     });
     g.finish();
 
@@ -45,7 +51,12 @@ fn benches(c: &mut Criterion) {
     let (primary, shadow, _) = frame_rays(&s, &world, 0);
     let mut g = c.benchmark_group("traverse");
     g.bench_function("illum closest (primary)", |b| {
-        b.iter(|| primary.iter().filter(|r| bvh.intersect(&Ray { origin: r.origin, dir: r.dir }, 0.0, r.t_max).is_some()).count())
+        b.iter(|| {
+            primary
+                .iter()
+                .filter(|r| bvh.intersect(&Ray { origin: r.origin, dir: r.dir }, 0.0, r.t_max).is_some())
+                .count()
+        })
     });
     g.bench_function("illum any (shadow)", |b| {
         b.iter(|| shadow.iter().filter(|r| bvh.occluded(&Ray { origin: r.origin, dir: r.dir }, 0.0, r.t_max)).count())

@@ -109,7 +109,11 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
                 continue;
             }
             let o = world.offset(hit.p, ng, ls.l);
-            let t_max = if ls.distance.is_finite() { (hit.p + ls.l * ls.distance - o).length() * (1.0 - 1e-6) } else { f32::INFINITY };
+            let t_max = if ls.distance.is_finite() {
+                (hit.p + ls.l * ls.distance - o).length() * (1.0 - 1e-6)
+            } else {
+                f32::INFINITY
+            };
             shadow.push(BenchRay { origin: o, dir: ls.l, t_max });
         }
         let mut rng = Rng::new(scene.render.seed, i as u64, 0);
@@ -166,7 +170,9 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                 .sum::<usize>()
         };
         let any = |rays: &[BenchRay]| {
-            rays.par_chunks(CHUNK).map(|c| c.iter().filter(|r| world.occluded(r.origin, r.dir, 0.0, r.t_max)).count()).sum::<usize>()
+            rays.par_chunks(CHUNK)
+                .map(|c| c.iter().filter(|r| world.occluded(r.origin, r.dir, 0.0, r.t_max)).count())
+                .sum::<usize>()
         };
         let illum = Throughput {
             build_s,
@@ -184,7 +190,8 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                 .map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() })
                 .collect();
             let params = obvhs::BvhBuildParams::medium_build();
-            let mesh_only: Vec<Triangle> = mesh_tris.iter().map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
+            let mesh_only: Vec<Triangle> =
+                mesh_tris.iter().map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
             let build_s = time(runs, || build_cwbvh_from_tris(&mesh_only, params, &mut Default::default()).nodes.len());
             let cw = build_cwbvh_from_tris(&tris, params, &mut Default::default());
             // Triangles in BVH order, as the obvhs examples do, so the callback indexes directly.
@@ -204,7 +211,11 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             };
             let any = |rays: &[BenchRay]| {
                 rays.par_chunks(CHUNK)
-                    .map(|c| c.iter().filter(|r| !cw.ray_traverse_miss(to_ray(r), |ray, id| ordered[id].intersect(ray))).count())
+                    .map(|c| {
+                        c.iter()
+                            .filter(|r| !cw.ray_traverse_miss(to_ray(r), |ray, id| ordered[id].intersect(ray)))
+                            .count()
+                    })
                     .sum::<usize>()
             };
             Throughput {
@@ -216,13 +227,16 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
         });
 
         #[cfg(feature = "embree-baseline")]
-        let embree = opts.baseline.then(|| crate::bench_embree::measure(&scene_triangles(scene), &primary, &shadow, &ao, runs));
+        let embree =
+            opts.baseline.then(|| crate::bench_embree::measure(&scene_triangles(scene), &primary, &shadow, &ao, runs));
         #[cfg(not(feature = "embree-baseline"))]
         let embree = None;
         let render_s = median(
             (0..runs)
                 .map(|_| {
-                    render(scene, &world, &RenderOptions { threads, ..Default::default() }).map(|o| o.seconds).unwrap_or(f64::NAN)
+                    render(scene, &world, &RenderOptions { threads, ..Default::default() })
+                        .map(|o| o.seconds)
+                        .unwrap_or(f64::NAN)
                 })
                 .collect(),
         );
@@ -255,7 +269,9 @@ pub fn displaced_sphere_scene(triangles: usize) -> Scene {
         for j in 0..segs {
             let phi = std::f32::consts::TAU * j as f32 / segs as f32;
             // Bumps at several frequencies so the BVH sees real relief, not a smooth ball.
-            let r = 1.0 + 0.04 * (13.0 * theta).sin() * (11.0 * phi).cos() + 0.01 * (57.0 * theta).sin() * (61.0 * phi).sin();
+            let r = 1.0
+                + 0.04 * (13.0 * theta).sin() * (11.0 * phi).cos()
+                + 0.01 * (57.0 * theta).sin() * (61.0 * phi).sin();
             mesh.positions.push(Vec3::new(r * theta.sin() * phi.cos(), r * theta.cos(), r * theta.sin() * phi.sin()));
         }
     }
@@ -281,6 +297,11 @@ pub fn displaced_sphere_scene(triangles: usize) -> Scene {
             *point = Vec3::new(0.0, -1.1, 0.0);
         }
     }
-    scene.lights.push(Light { kind: LightKind::Directional { direction: Vec3::new(-0.3, -1.0, -0.4).normalize(), irradiance: 0.8 }, color: Vec3::ONE, shadows: true, range: None });
+    scene.lights.push(Light {
+        kind: LightKind::Directional { direction: Vec3::new(-0.3, -1.0, -0.4).normalize(), irradiance: 0.8 },
+        color: Vec3::ONE,
+        shadows: true,
+        range: None,
+    });
     scene
 }

@@ -13,11 +13,22 @@ use crate::bench::{time, BenchRay, Throughput};
 const CHUNK: usize = 1024; // rays per stream call and per rayon task
 
 fn to_ray(r: &BenchRay) -> Ray {
-    Ray::segment(Vector3::new(r.origin.x, r.origin.y, r.origin.z), Vector3::new(r.dir.x, r.dir.y, r.dir.z), 0.0, r.t_max.min(f32::MAX))
+    Ray::segment(
+        Vector3::new(r.origin.x, r.origin.y, r.origin.z),
+        Vector3::new(r.dir.x, r.dir.y, r.dir.z),
+        0.0,
+        r.t_max.min(f32::MAX),
+    )
 }
 
 /// Build time (median of `runs`, Embree's own threads) and throughput on the three ray sets.
-pub fn measure(tris: &[[Vec3; 3]], primary: &[BenchRay], shadow: &[BenchRay], ao: &[BenchRay], runs: usize) -> Throughput {
+pub fn measure(
+    tris: &[[Vec3; 3]],
+    primary: &[BenchRay],
+    shadow: &[BenchRay],
+    ao: &[BenchRay],
+    runs: usize,
+) -> Throughput {
     let device = Device::new();
     let make_mesh = || {
         let mut mesh = TriangleMesh::unanimated(&device, tris.len(), tris.len() * 3);

@@ -46,7 +46,16 @@ impl Layers {
     }
     fn finite(mut self) -> Layers {
         // A NaN or Inf never reaches a pixel (depth may be +inf for a miss, by definition).
-        for v in [&mut self.emission, &mut self.ambient, &mut self.diffuse, &mut self.specular, &mut self.mirror, &mut self.indirect, &mut self.albedo, &mut self.normal] {
+        for v in [
+            &mut self.emission,
+            &mut self.ambient,
+            &mut self.diffuse,
+            &mut self.specular,
+            &mut self.mirror,
+            &mut self.indirect,
+            &mut self.albedo,
+            &mut self.normal,
+        ] {
             if !v.is_finite() {
                 *v = Vec3::ZERO;
             }
@@ -131,13 +140,19 @@ pub fn render_layers(scene: &Scene, world: &World, opts: &RenderOptions) -> Resu
             let t = PathTracer::new(scene, world);
             frame_loop(scene, opts, &|o, d, rng, rays| t.path_layers(o, d, rng, rays).finite())?
         }
-        e => return Err(RenderError::Unsupported(format!("--layers: engine \"{}\" has no layers on the CPU", e.name()))),
+        e => {
+            return Err(RenderError::Unsupported(format!("--layers: engine \"{}\" has no layers on the CPU", e.name())))
+        }
     };
     let (pixels, rays, threads) = match frame {
         Frame::Done { pixels, rays, threads } => (pixels, rays, threads),
         Frame::Cancelled(pixels) => {
             let (w, h) = (scene.render.width, scene.render.height);
-            return Err(RenderError::Cancelled(Box::new(Image { width: w, height: h, pixels: pixels.iter().map(Layers::beauty).collect() })));
+            return Err(RenderError::Cancelled(Box::new(Image {
+                width: w,
+                height: h,
+                pixels: pixels.iter().map(Layers::beauty).collect(),
+            })));
         }
     };
     let (w, h) = (scene.render.width, scene.render.height);

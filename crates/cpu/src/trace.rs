@@ -96,7 +96,17 @@ impl<'a> Tracer<'a> {
     /// Direct light from every area light: `light_samples` stratified samples each, terms as
     /// in the module documentation.
     #[allow(clippy::too_many_arguments)]
-    fn area_lights(&self, m: &Material, hit: &Hit, ng: Vec3, n: Vec3, v: Vec3, rng: &mut Rng, rays: &mut u64, out: &mut Shaded) {
+    fn area_lights(
+        &self,
+        m: &Material,
+        hit: &Hit,
+        ng: Vec3,
+        n: Vec3,
+        v: Vec3,
+        rng: &mut Rng,
+        rays: &mut u64,
+        out: &mut Shaded,
+    ) {
         let mut terms = Terms::default();
         let k = self.scene.render.light_samples.max(1);
         for (li, em) in self.world.emitters.iter().enumerate() {
@@ -191,7 +201,12 @@ impl<'a> Tracer<'a> {
     /// A camera ray split into layers (see [`crate::layers`]).
     pub fn trace_layers(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Layers {
         let Some(hit) = self.world.intersect(origin, dir, 0.0, f32::INFINITY) else {
-            return Layers { emission: self.scene.render.background, depth: f32::INFINITY, ao: 1.0, ..Default::default() };
+            return Layers {
+                emission: self.scene.render.background,
+                depth: f32::INFINITY,
+                ao: 1.0,
+                ..Default::default()
+            };
         };
         let sh = self.shade(&hit, dir, 0, rng, rays);
         let m = &self.scene.materials[hit.material as usize];

@@ -182,7 +182,8 @@ power = 300
             let got = img.get(i as u32, j as u32).x == 0.0;
             shadowed += expect as i32;
             if got != expect {
-                let near_outline = (-1..=1).any(|dj| (-1..=1).any(|di| classify(i + di, j + dj).is_some_and(|e| e != expect)));
+                let near_outline =
+                    (-1..=1).any(|dj| (-1..=1).any(|di| classify(i + di, j + dj).is_some_and(|e| e != expect)));
                 assert!(near_outline, "pixel ({i}, {j}) is {} but the analytic shadow says {}", got, expect);
                 mismatches += 1;
             }
@@ -408,6 +409,10 @@ fn one_thread_and_all_threads_give_identical_bytes() {
     let a = render_scene(&s, 1);
     let b = render_scene(&s, 0);
     let c = render_scene(&s, 3);
-    assert!(a.pixels.iter().zip(&b.pixels).all(|(x, y)| x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits)));
+    assert!(a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .all(|(x, y)| x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits)));
     assert_eq!(b, c);
 }

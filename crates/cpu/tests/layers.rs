@@ -14,9 +14,16 @@ fn check(mut s: illum_core::Scene, what: &str) {
     let lo = render_layers(&s, &w, &opts).unwrap();
     let get = |n: &str| lo.layers.iter().find(|l| l.name == n);
     for (i, (b, p)) in lo.beauty.pixels.iter().zip(&plain.pixels).enumerate() {
-        let sum = ADDITIVE.iter().filter_map(|n| get(n)).map(|l| l.image.pixels[i]).fold(illum_core::glam::Vec3::ZERO, |a, x| a + x);
+        let sum = ADDITIVE
+            .iter()
+            .filter_map(|n| get(n))
+            .map(|l| l.image.pixels[i])
+            .fold(illum_core::glam::Vec3::ZERO, |a, x| a + x);
         // The beauty with layers is their sum (f32 rounding of the summation order only).
-        assert!((sum - *b).abs().max_element() <= 1e-6 * b.abs().max_element().max(1.0), "{what} pixel {i}: {sum} vs {b}");
+        assert!(
+            (sum - *b).abs().max_element() <= 1e-6 * b.abs().max_element().max(1.0),
+            "{what} pixel {i}: {sum} vs {b}"
+        );
         // …and equals the image rendered without layers: same samples, same terms.
         let tol = 1e-4 * p.abs().max_element() + 1e-6;
         assert!((*b - *p).abs().max_element() <= tol, "{what} pixel {i}: layers {b} vs plain {p}");

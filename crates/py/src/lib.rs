@@ -20,7 +20,12 @@ use pyo3::types::{PyDict, PyList};
 
 mod edit;
 
-pyo3::create_exception!(_illum, SceneError, pyo3::exceptions::PyException, "A scene that does not load: the message names the file, line and key.");
+pyo3::create_exception!(
+    _illum,
+    SceneError,
+    pyo3::exceptions::PyException,
+    "A scene that does not load: the message names the file, line and key."
+);
 
 fn scene_err(e: illum_core::SceneError) -> PyErr {
     SceneError::new_err(e.to_string())
@@ -40,14 +45,16 @@ const EMPTY: &str = "[camera]\nposition = [0, 1, 5]\nlook_at = [0, 0, 0]\nfov = 
 impl NativeScene {
     fn from_text(text: &str, name: &str, base: Option<PathBuf>) -> PyResult<NativeScene> {
         let scene = load_str(text, name, Format::Toml, base.as_deref()).map_err(scene_err)?;
-        let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| SceneError::new_err(format!("{name}: {e}")))?;
+        let doc: toml::Table =
+            text.parse().map_err(|e: toml::de::Error| SceneError::new_err(format!("{name}: {e}")))?;
         Ok(NativeScene { doc, name: name.to_string(), base, scene })
     }
 
     /// Reloads the scene from the edited document; on error the previous state is kept.
     fn commit(&mut self, doc: toml::Table) -> PyResult<()> {
         let text = toml::to_string(&doc).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        let scene = load_str(&text, &self.name, Format::Toml, self.base.as_deref()).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let scene = load_str(&text, &self.name, Format::Toml, self.base.as_deref())
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
         self.doc = doc;
         self.scene = scene;
         Ok(())
@@ -63,11 +70,16 @@ impl NativeScene {
 
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<NativeScene> {
-        let text = std::fs::read_to_string(&path).map_err(|e| SceneError::new_err(format!("{}: cannot read scene file: {e}", path.display())))?;
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| SceneError::new_err(format!("{}: cannot read scene file: {e}", path.display())))?;
         if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
             // JSON: loaded through the JSON reader, then held as TOML.
             let s = illum_core::scene::load_file(&path).map_err(scene_err)?;
-            return NativeScene::from_text(&to_toml(&s), &path.display().to_string(), path.parent().map(|p| p.to_path_buf()));
+            return NativeScene::from_text(
+                &to_toml(&s),
+                &path.display().to_string(),
+                path.parent().map(|p| p.to_path_buf()),
+            );
         }
         NativeScene::from_text(&text, &path.display().to_string(), path.parent().map(|p| p.to_path_buf()))
     }
@@ -95,7 +107,8 @@ impl NativeScene {
     /// The value at a dotted path ("render.width", "material.0.shininess", "light.1.power"),
     /// defaults included.
     fn get<'py>(&self, py: Python<'py>, path: &str) -> PyResult<Bound<'py, PyAny>> {
-        let full: toml::Table = to_toml(&self.scene).parse().map_err(|e: toml::de::Error| PyRuntimeError::new_err(e.to_string()))?;
+        let full: toml::Table =
+            to_toml(&self.scene).parse().map_err(|e: toml::de::Error| PyRuntimeError::new_err(e.to_string()))?;
         let v = edit::get(&full, path).map_err(PyKeyError::new_err)?;
         edit::to_py(py, v)
     }
@@ -156,7 +169,8 @@ impl NativeScene {
         let (w, h) = (s.render.width as usize, s.render.height as usize);
         let img = run_cancellable(py, move |cancel| {
             let world = World::new(&s);
-            illum_cpu::render(&s, &world, &RenderOptions { threads, progress: None, cancel: Some(cancel) }).map(|o| o.image)
+            illum_cpu::render(&s, &world, &RenderOptions { threads, progress: None, cancel: Some(cancel) })
+                .map(|o| o.image)
         })?;
         let flat: Vec<f32> = img.pixels.iter().flat_map(|p| p.to_array()).collect();
         let arr = PyArray1::from_vec(py, flat);
@@ -181,7 +195,11 @@ impl NativeScene {
         let (w, h) = (s.render.width as usize, s.render.height as usize);
         let lo = run_cancellable(py, move |cancel| {
             let world = World::new(&s);
-            illum_cpu::layers::render_layers(&s, &world, &RenderOptions { threads, progress: None, cancel: Some(cancel) })
+            illum_cpu::layers::render_layers(
+                &s,
+                &world,
+                &RenderOptions { threads, progress: None, cancel: Some(cancel) },
+            )
         })?;
         let d = PyDict::new(py);
         let rgb = |img: &illum_core::image::Image| -> PyResult<Bound<'py, PyAny>> {
@@ -203,10 +221,18 @@ impl NativeScene {
 
 impl NativeScene {
     /// The loaded scene with a render call's overrides applied and checked.
-    fn with_overrides(&self, engine: Option<&str>, samples: Option<u32>, width: Option<u32>, height: Option<u32>, seed: Option<u64>) -> PyResult<illum_core::Scene> {
+    fn with_overrides(
+        &self,
+        engine: Option<&str>,
+        samples: Option<u32>,
+        width: Option<u32>,
+        height: Option<u32>,
+        seed: Option<u64>,
+    ) -> PyResult<illum_core::Scene> {
         let mut s = self.scene.clone();
         if let Some(e) = engine {
-            s.render.engine = Engine::parse(e).ok_or_else(|| PyValueError::new_err(format!("unknown engine {e:?} (trace, path, raster)")))?;
+            s.render.engine = Engine::parse(e)
+                .ok_or_else(|| PyValueError::new_err(format!("unknown engine {e:?} (trace, path, raster)")))?;
             if s.render.engine == Engine::Path && s.render.convention == Convention::Lecture {
                 return Err(PyValueError::new_err("engine \"path\" needs convention = \"physical\" (the lecture's unnormalised lobes do not conserve energy)"));
             }
@@ -284,7 +310,8 @@ fn image_from_array(a: &PyReadonlyArray3<f32>) -> PyResult<illum_core::image::Im
 #[pyfunction]
 #[pyo3(signature = (img, path, exposure = 0.0, tonemap = "clamp"))]
 fn save(img: PyReadonlyArray3<f32>, path: PathBuf, exposure: f32, tonemap: &str) -> PyResult<()> {
-    let tm = illum_core::tonemap::Tonemap::parse(tonemap).ok_or_else(|| PyValueError::new_err(format!("tonemap must be clamp, reinhard or aces, got {tonemap:?}")))?;
+    let tm = illum_core::tonemap::Tonemap::parse(tonemap)
+        .ok_or_else(|| PyValueError::new_err(format!("tonemap must be clamp, reinhard or aces, got {tonemap:?}")))?;
     let im = image_from_array(&img)?;
     illum_core::image::save(&im, &path, exposure, tm).map_err(PyValueError::new_err)
 }
@@ -365,7 +392,10 @@ fn _spot_factor<'py>(
         _ => return Err(PyValueError::new_err(format!("falloff must be \"warn\" or \"smooth\", got {falloff:?}"))),
     };
     let c = cutoff.to_radians() as f32;
-    let out: Vec<f64> = cos_alpha.iter().map(|&x| illum_core::light::spot::spot_factor(x as f32, c, exponent as f32, f) as f64).collect();
+    let out: Vec<f64> = cos_alpha
+        .iter()
+        .map(|&x| illum_core::light::spot::spot_factor(x as f32, c, exponent as f32, f) as f64)
+        .collect();
     Ok(PyArray1::from_vec(py, out))
 }
 
@@ -388,7 +418,8 @@ fn fit_blinn_exponent<'py>(py: Python<'py>, phong: f64, incidence: f64) -> PyRes
 /// Image metrics of `illum compare`: rmse, psnr, max_abs, mean_rel, ssim.
 #[pyfunction]
 fn compare<'py>(py: Python<'py>, a: PyReadonlyArray3<f32>, b: PyReadonlyArray3<f32>) -> PyResult<Bound<'py, PyDict>> {
-    let m = illum_core::compare::compare(&image_from_array(&a)?, &image_from_array(&b)?).map_err(PyValueError::new_err)?;
+    let m =
+        illum_core::compare::compare(&image_from_array(&a)?, &image_from_array(&b)?).map_err(PyValueError::new_err)?;
     let d = PyDict::new(py);
     d.set_item("rmse", m.rmse)?;
     d.set_item("psnr", m.psnr)?;

@@ -7,7 +7,9 @@ use std::sync::Arc;
 use glam::{Mat3, Vec3};
 
 use super::tree::{parse, suggest, Node, Source, Table, Val};
-use super::{obj, world_from_object, Ambient, AmbientIrradiance, Engine, Mesh, Object, RenderSettings, Scene, SceneError, Shape};
+use super::{
+    obj, world_from_object, Ambient, AmbientIrradiance, Engine, Mesh, Object, RenderSettings, Scene, SceneError, Shape,
+};
 use crate::camera::Camera;
 use crate::light::{Falloff, Light, LightKind};
 use crate::shading::{Convention, Material, Model};
@@ -54,7 +56,9 @@ pub fn load_str(text: &str, file: &str, format: Format, base_dir: Option<&Path>)
     };
     let camera = match top.get("camera") {
         Some(n) => read_camera(&Table::new(&src, "camera", n)?)?,
-        None => return Err(src.error(Some(0), "camera", "missing [camera] table (position, look_at and fov are required)")),
+        None => {
+            return Err(src.error(Some(0), "camera", "missing [camera] table (position, look_at and fov are required)"))
+        }
     };
     let ambient = match top.get("ambient") {
         Some(n) => read_ambient(&Table::new(&src, "ambient", n)?)?,
@@ -84,7 +88,17 @@ pub fn load_str(text: &str, file: &str, format: Format, base_dir: Option<&Path>)
     }
     top.finish()?;
 
-    let scene = Scene { render, camera, ambient, materials, declared_materials: declared, objects, lights, source: None, warnings };
+    let scene = Scene {
+        render,
+        camera,
+        ambient,
+        materials,
+        declared_materials: declared,
+        objects,
+        lights,
+        source: None,
+        warnings,
+    };
     if scene.ambient.irradiance == AmbientIrradiance::Auto {
         if let Err(msg) = crate::ambient::check_auto(&scene) {
             let off = root_key_offset(&root, "ambient");
@@ -109,14 +123,21 @@ fn read_render(t: &Table) -> Result<RenderSettings, SceneError> {
     let engine_name = t.choice("engine", "trace", &Engine::NAMES)?;
     if !IMPLEMENTED_ENGINES.contains(&engine_name.as_str()) {
         let list: Vec<String> = IMPLEMENTED_ENGINES.iter().map(|e| format!("\"{e}\"")).collect();
-        return Err(t.err("engine", format!("engine \"{engine_name}\" is not available in this version of illum (available: {})", list.join(", "))));
+        return Err(t.err(
+            "engine",
+            format!(
+                "engine \"{engine_name}\" is not available in this version of illum (available: {})",
+                list.join(", ")
+            ),
+        ));
     }
     let r = RenderSettings {
         width: t.int_in("width", d.width as i64, 1, 16384)? as u32,
         height: t.int_in("height", d.height as i64, 1, 16384)? as u32,
         samples: t.int_in("samples", 1, 1, 1 << 20)? as u32,
         engine: Engine::parse(&engine_name).unwrap_or(Engine::Trace),
-        convention: Convention::parse(&t.choice("convention", "physical", &Convention::NAMES)?).unwrap_or(Convention::Physical),
+        convention: Convention::parse(&t.choice("convention", "physical", &Convention::NAMES)?)
+            .unwrap_or(Convention::Physical),
         max_depth: t.int_in("max_depth", d.max_depth as i64, 0, 1024)? as u32,
         seed: t.int_in("seed", 0, 0, i64::MAX)? as u64,
         exposure: t.num_in("exposure", Some(0.0), "in -64 ..= 64 (EV)", |x| x.abs() <= 64.0)? as f32,
@@ -153,13 +174,17 @@ fn read_ambient(t: &Table) -> Result<Ambient, SceneError> {
     let irradiance = match t.get("irradiance").map(|n| &n.val) {
         None => AmbientIrradiance::Value(0.0),
         Some(Val::Str(s)) if s == "auto" => AmbientIrradiance::Auto,
-        Some(Val::Str(s)) => return Err(t.err("irradiance", format!("must be a number (W/m²) or \"auto\", got \"{s}\""))),
+        Some(Val::Str(s)) => {
+            return Err(t.err("irradiance", format!("must be a number (W/m²) or \"auto\", got \"{s}\"")))
+        }
         Some(_) => AmbientIrradiance::Value(t.num_in("irradiance", None, "≥ 0 (W/m²)", |x| x >= 0.0)? as f32),
     };
     let occlusion_distance = match t.f64_opt("occlusion_distance")? {
         None => f32::INFINITY,
         Some(a) if a.value > 0.0 => a.value as f32, // +inf (TOML `inf`) means unlimited
-        Some(a) => return Err(t.err("occlusion_distance", format!("must be > 0 (or inf for unlimited), got {}", a.value))),
+        Some(a) => {
+            return Err(t.err("occlusion_distance", format!("must be > 0 (or inf for unlimited), got {}", a.value)))
+        }
     };
     let a = Ambient {
         irradiance,
@@ -172,7 +197,9 @@ fn read_ambient(t: &Table) -> Result<Ambient, SceneError> {
 }
 
 fn read_material(t: &Table) -> Result<Material, SceneError> {
-    let name = t.string("name")?.ok_or_else(|| t.missing_msg("name", "missing (required): objects refer to materials by name"))?;
+    let name = t
+        .string("name")?
+        .ok_or_else(|| t.missing_msg("name", "missing (required): objects refer to materials by name"))?;
     let d = Material::default();
     let diffuse = t.color("diffuse", d.diffuse)?;
     let model = Model::parse(&t.choice("model", "lambert", &Model::NAMES)?).unwrap_or(Model::Lambert);
@@ -213,7 +240,12 @@ fn read_scale(t: &Table) -> Result<Vec3, SceneError> {
     Ok(s)
 }
 
-fn material_index(t: &Table, materials: &[Material], declared: usize, required: bool) -> Result<Option<u32>, SceneError> {
+fn material_index(
+    t: &Table,
+    materials: &[Material],
+    declared: usize,
+    required: bool,
+) -> Result<Option<u32>, SceneError> {
     match t.string("material")? {
         Some(name) => match materials[..declared].iter().position(|m| m.name == name) {
             Some(i) => Ok(Some(i as u32)),
@@ -281,7 +313,9 @@ fn read_object(
         }
         _ => {
             let over = material_index(t, materials, declared, false)?;
-            let file = t.string("file")?.ok_or_else(|| t.missing_msg("file", "missing (required): path of an .obj, .gltf or .glb file"))?;
+            let file = t
+                .string("file")?
+                .ok_or_else(|| t.missing_msg("file", "missing (required): path of an .obj, .gltf or .glb file"))?;
             let smooth = t.bool("smooth", true)?;
             let path = base.join(&file);
             let opts = obj::MeshOptions { smooth, world_from_object: m, material_override: over };
@@ -320,12 +354,14 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
             irradiance: t.num_in("irradiance", None, "≥ 0 (W/m²)", |x| x >= 0.0)? as f32,
         },
         _ => {
-            let cutoff = t.num_in("cutoff", None, "in 0 < cutoff < 90 (degrees, half-angle)", |x| x > 0.0 && x < 90.0)?;
+            let cutoff =
+                t.num_in("cutoff", None, "in 0 < cutoff < 90 (degrees, half-angle)", |x| x > 0.0 && x < 90.0)?;
             let falloff_name = t.choice("falloff", "warn", &["warn", "smooth"])?;
             let falloff = if falloff_name == "smooth" {
-                let inner = t.num_in("inner", Some(0.75 * cutoff), &format!("in 0 ..< cutoff = {cutoff} (degrees)"), |x| {
-                    (0.0..cutoff).contains(&x)
-                })?;
+                let inner =
+                    t.num_in("inner", Some(0.75 * cutoff), &format!("in 0 ..< cutoff = {cutoff} (degrees)"), |x| {
+                        (0.0..cutoff).contains(&x)
+                    })?;
                 Falloff::Smooth { inner: inner.to_radians() as f32 } // f64 first: exact round trip
             } else {
                 if t.has("inner") {
@@ -359,7 +395,8 @@ mod tests {
         let mut n = 0;
         for (k, block) in doc.split("```toml\n").skip(1).enumerate() {
             let text = block.split("```").next().unwrap_or("");
-            load_str(text, &format!("docs/scene-format.md[block {k}]"), Format::Toml, None).unwrap_or_else(|e| panic!("{e}"));
+            load_str(text, &format!("docs/scene-format.md[block {k}]"), Format::Toml, None)
+                .unwrap_or_else(|e| panic!("{e}"));
             n += 1;
         }
         assert!(n >= 2, "only {n} examples found");

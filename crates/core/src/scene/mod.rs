@@ -116,7 +116,12 @@ pub struct Ambient {
 
 impl Default for Ambient {
     fn default() -> Self {
-        Ambient { irradiance: AmbientIrradiance::Value(0.0), color: Vec3::ONE, occlusion_samples: 0, occlusion_distance: f32::INFINITY }
+        Ambient {
+            irradiance: AmbientIrradiance::Value(0.0),
+            color: Vec3::ONE,
+            occlusion_samples: 0,
+            occlusion_distance: f32::INFINITY,
+        }
     }
 }
 
@@ -157,11 +162,21 @@ impl Mesh {
 /// A surface of the scene.
 #[derive(Debug, Clone)]
 pub enum Shape {
-    Sphere { center: Vec3, radius: f32 },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
     /// Infinite plane through `point` with unit `normal`.
-    Plane { point: Vec3, normal: Vec3 },
+    Plane {
+        point: Vec3,
+        normal: Vec3,
+    },
     /// The parallelogram corner + s·edge1 + t·edge2, s, t ∈ [0, 1]; front face edge1 × edge2.
-    Quad { corner: Vec3, edge1: Vec3, edge2: Vec3 },
+    Quad {
+        corner: Vec3,
+        edge1: Vec3,
+        edge2: Vec3,
+    },
     Mesh(Arc<Mesh>),
 }
 

@@ -44,9 +44,13 @@ fn mtl_to_material(m: &tobj::Material, prefix: &str, warnings: &mut Vec<String>)
         None if specular.max_element() > 0.0 => (Model::BlinnPhong, Vec3::ZERO),
         None => (Model::Lambert, Vec3::ZERO),
     };
-    let textures = [&m.ambient_texture, &m.diffuse_texture, &m.specular_texture, &m.normal_texture, &m.shininess_texture];
+    let textures =
+        [&m.ambient_texture, &m.diffuse_texture, &m.specular_texture, &m.normal_texture, &m.shininess_texture];
     if let Some(tex) = textures.iter().find_map(|t| t.as_ref()) {
-        warnings.push(format!("{prefix}: material \"{}\" uses texture \"{tex}\": textures are not supported yet, flat colours used", m.name));
+        warnings.push(format!(
+            "{prefix}: material \"{}\" uses texture \"{tex}\": textures are not supported yet, flat colours used",
+            m.name
+        ));
     }
     Material {
         name: format!("{prefix}:{}", m.name),
@@ -63,11 +67,12 @@ fn mtl_to_material(m: &tobj::Material, prefix: &str, warnings: &mut Vec<String>)
 /// The 1-based line of the first `v` line with a non-finite coordinate.
 fn first_bad_vertex_line(path: &Path) -> Option<usize> {
     let text = std::fs::read_to_string(path).ok()?;
-    text.lines().position(|l| {
-        let mut w = l.split_whitespace();
-        w.next() == Some("v") && w.take(3).any(|x| x.parse::<f32>().map_or(true, |f| !f.is_finite()))
-    })
-    .map(|i| i + 1)
+    text.lines()
+        .position(|l| {
+            let mut w = l.split_whitespace();
+            w.next() == Some("v") && w.take(3).any(|x| x.parse::<f32>().map_or(true, |f| !f.is_finite()))
+        })
+        .map(|i| i + 1)
 }
 
 /// Checks every face index against the vertex, texture-coordinate and normal counts seen so
@@ -111,7 +116,12 @@ fn check_face_indices(path: &Path, text: &str) -> Result<(), String> {
 }
 
 /// Loads an OBJ into world space. New materials from its MTL are appended to `materials`.
-pub fn load(path: &Path, opts: &MeshOptions, materials: &mut Vec<Material>, warnings: &mut Vec<String>) -> Result<Mesh, String> {
+pub fn load(
+    path: &Path,
+    opts: &MeshOptions,
+    materials: &mut Vec<Material>,
+    warnings: &mut Vec<String>,
+) -> Result<Mesh, String> {
     if !path.is_file() {
         return Err(format!("mesh file not found: {}", path.display()));
     }
@@ -220,7 +230,8 @@ mod tests {
     use super::*;
 
     fn cornell() -> Option<std::path::PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scenes/cornell-box/CornellBox-Original.obj");
+        let p =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scenes/cornell-box/CornellBox-Original.obj");
         if p.is_file() {
             Some(p)
         } else {

@@ -34,16 +34,42 @@ pub fn to_toml(s: &Scene) -> String {
     let mut o = String::new();
     let r = &s.render;
     let _ = writeln!(o, "[render]\nwidth = {}\nheight = {}\nsamples = {}", r.width, r.height, r.samples);
-    let _ = writeln!(o, "engine = {}\nconvention = {}\nmax_depth = {}\nseed = {}", q(r.engine.name()), q(r.convention.name()), r.max_depth, r.seed);
-    let _ = writeln!(o, "exposure = {}\ntonemap = {}\nbackground = {}\nlight_samples = {}", f(r.exposure), q(r.tonemap.name()), v(r.background), r.light_samples);
+    let _ = writeln!(
+        o,
+        "engine = {}\nconvention = {}\nmax_depth = {}\nseed = {}",
+        q(r.engine.name()),
+        q(r.convention.name()),
+        r.max_depth,
+        r.seed
+    );
+    let _ = writeln!(
+        o,
+        "exposure = {}\ntonemap = {}\nbackground = {}\nlight_samples = {}",
+        f(r.exposure),
+        q(r.tonemap.name()),
+        v(r.background),
+        r.light_samples
+    );
     let c = &s.camera;
-    let _ = writeln!(o, "\n[camera]\nposition = {}\nlook_at = {}\nup = {}\nfov = {}", v(c.position), v(c.look_at), v(c.up), f(c.fov_deg));
+    let _ = writeln!(
+        o,
+        "\n[camera]\nposition = {}\nlook_at = {}\nup = {}\nfov = {}",
+        v(c.position),
+        v(c.look_at),
+        v(c.up),
+        f(c.fov_deg)
+    );
     let a = &s.ambient;
     let irr = match a.irradiance {
         AmbientIrradiance::Value(e) => f(e),
         AmbientIrradiance::Auto => q("auto"),
     };
-    let _ = writeln!(o, "\n[ambient]\nirradiance = {irr}\ncolor = {}\nocclusion_samples = {}", v(a.color), a.occlusion_samples);
+    let _ = writeln!(
+        o,
+        "\n[ambient]\nirradiance = {irr}\ncolor = {}\nocclusion_samples = {}",
+        v(a.color),
+        a.occlusion_samples
+    );
     let _ = writeln!(o, "occlusion_distance = {}", f(a.occlusion_distance));
     for m in &s.materials[..s.declared_materials.min(s.materials.len())] {
         let _ = writeln!(o, "\n[[material]]\nname = {}\nmodel = {}", q(&m.name), q(m.model.name()));
@@ -61,18 +87,43 @@ pub fn to_toml(s: &Scene) -> String {
         o.push_str("\n[[object]]\n");
         match &ob.shape {
             Shape::Sphere { center, radius } => {
-                let _ = writeln!(o, "type = \"sphere\"\ncenter = {}\nradius = {}\nmaterial = {}", v(*center), f(*radius), name(ob.material));
+                let _ = writeln!(
+                    o,
+                    "type = \"sphere\"\ncenter = {}\nradius = {}\nmaterial = {}",
+                    v(*center),
+                    f(*radius),
+                    name(ob.material)
+                );
             }
             Shape::Plane { point, normal } => {
-                let _ = writeln!(o, "type = \"plane\"\npoint = {}\nnormal = {}\nmaterial = {}", v(*point), v(*normal), name(ob.material));
+                let _ = writeln!(
+                    o,
+                    "type = \"plane\"\npoint = {}\nnormal = {}\nmaterial = {}",
+                    v(*point),
+                    v(*normal),
+                    name(ob.material)
+                );
             }
             Shape::Quad { corner, edge1, edge2 } => {
-                let _ = writeln!(o, "type = \"quad\"\ncorner = {}\nedge1 = {}\nedge2 = {}\nmaterial = {}", v(*corner), v(*edge1), v(*edge2), name(ob.material));
+                let _ = writeln!(
+                    o,
+                    "type = \"quad\"\ncorner = {}\nedge1 = {}\nedge2 = {}\nmaterial = {}",
+                    v(*corner),
+                    v(*edge1),
+                    v(*edge2),
+                    name(ob.material)
+                );
             }
             Shape::Mesh(m) => {
                 if let Some(src) = &m.source {
                     let _ = writeln!(o, "type = \"mesh\"\nfile = {}\nsmooth = {}", q(&src.file), src.smooth);
-                    let _ = writeln!(o, "translate = {}\nrotate = {}\nscale = {}", v(src.translate), v(src.rotate), v(src.scale));
+                    let _ = writeln!(
+                        o,
+                        "translate = {}\nrotate = {}\nscale = {}",
+                        v(src.translate),
+                        v(src.rotate),
+                        v(src.scale)
+                    );
                     if let Some(mat) = &src.material {
                         let _ = writeln!(o, "material = {}", q(mat));
                     }
@@ -90,10 +141,21 @@ pub fn to_toml(s: &Scene) -> String {
                 let _ = writeln!(o, "type = \"point\"\nposition = {}\npower = {}", v(*position), f(*power));
             }
             LightKind::Directional { direction, irradiance } => {
-                let _ = writeln!(o, "type = \"directional\"\ndirection = {}\nirradiance = {}", v(*direction), f(*irradiance));
+                let _ = writeln!(
+                    o,
+                    "type = \"directional\"\ndirection = {}\nirradiance = {}",
+                    v(*direction),
+                    f(*irradiance)
+                );
             }
             LightKind::Spot { position, direction, cutoff, exponent, power, falloff } => {
-                let _ = writeln!(o, "type = \"spot\"\nposition = {}\ndirection = {}\ncutoff = {}", v(*position), v(*direction), deg(*cutoff));
+                let _ = writeln!(
+                    o,
+                    "type = \"spot\"\nposition = {}\ndirection = {}\ncutoff = {}",
+                    v(*position),
+                    v(*direction),
+                    deg(*cutoff)
+                );
                 let _ = writeln!(o, "exponent = {}\npower = {}", f(*exponent), f(*power));
                 match falloff {
                     Falloff::Warn => o.push_str("falloff = \"warn\"\n"),

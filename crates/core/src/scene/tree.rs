@@ -208,7 +208,9 @@ impl<'s, 'n> Table<'s, 'n> {
     pub fn new(src: &'s Source<'s>, path: impl Into<String>, node: &'n Node) -> Result<Self, SceneError> {
         let path = path.into();
         match &node.val {
-            Val::Table(entries) => Ok(Table { src, path, offset: node.offset, entries, asked: RefCell::new(Vec::new()) }),
+            Val::Table(entries) => {
+                Ok(Table { src, path, offset: node.offset, entries, asked: RefCell::new(Vec::new()) })
+            }
             v => Err(src.error(node.offset, &path, format!("expected a table, got {}", v.type_name()))),
         }
     }
@@ -333,13 +335,19 @@ impl<'s, 'n> Table<'s, 'n> {
     }
 
     /// A string that must be one of `choices`.
-    pub fn choice(&self, key: &'static str, default: &'static str, choices: &[&'static str]) -> Result<String, SceneError> {
+    pub fn choice(
+        &self,
+        key: &'static str,
+        default: &'static str,
+        choices: &[&'static str],
+    ) -> Result<String, SceneError> {
         let s = self.string(key)?.unwrap_or_else(|| default.to_string());
         if choices.contains(&s.as_str()) {
             return Ok(s);
         }
         let list = choices.iter().map(|c| format!("\"{c}\"")).collect::<Vec<_>>().join(", ");
-        let hint = suggest(&s, choices.iter().copied()).map(|c| format!(" (did you mean \"{c}\"?)")).unwrap_or_default();
+        let hint =
+            suggest(&s, choices.iter().copied()).map(|c| format!(" (did you mean \"{c}\"?)")).unwrap_or_default();
         Err(self.err(key, format!("must be one of {list}, got \"{s}\"{hint}")))
     }
 

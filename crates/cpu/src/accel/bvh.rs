@@ -76,20 +76,10 @@ struct Node {
 }
 
 impl Node {
-    const EMPTY: Node = Node {
-        min: [f32::INFINITY; 3],
-        a: 0,
-        max: [f32::NEG_INFINITY; 3],
-        n: 0,
-    };
+    const EMPTY: Node = Node { min: [f32::INFINITY; 3], a: 0, max: [f32::NEG_INFINITY; 3], n: 0 };
 
     fn new(b: &Aabb, a: u32, n: u32) -> Self {
-        Node {
-            min: b.min.to_array(),
-            a,
-            max: b.max.to_array(),
-            n,
-        }
+        Node { min: b.min.to_array(), a, max: b.max.to_array(), n }
     }
 
     fn is_leaf(&self) -> bool {
@@ -172,10 +162,7 @@ impl Bvh {
     /// # Panics
     /// If `tris.len()` does not fit in `u32` (prim ids are `u32`).
     pub fn build(tris: &[[Vec3; 3]]) -> Bvh {
-        assert!(
-            u32::try_from(tris.len()).is_ok(),
-            "Bvh::build: more than u32::MAX triangles"
-        );
+        assert!(u32::try_from(tris.len()).is_ok(), "Bvh::build: more than u32::MAX triangles");
         let mut refs: Vec<PrimRef> = tris
             .par_iter()
             .enumerate()
@@ -204,19 +191,12 @@ impl Bvh {
                     (b, c)
                 },
             )
-            .reduce(
-                || (Aabb::EMPTY, Aabb::EMPTY),
-                |a, b| (a.0.union(&b.0), a.1.union(&b.1)),
-            );
+            .reduce(|| (Aabb::EMPTY, Aabb::EMPTY), |a, b| (a.0.union(&b.0), a.1.union(&b.1)));
 
         // SAH areas are computed on extents scaled to the scene, so huge
         // scenes (1e30) don't overflow and tiny ones (1e-30) don't underflow.
         let ext = (bounds.max - bounds.min).max_element();
-        let area_scale = if ext > 0.0 && ext.is_finite() && (1.0 / ext).is_finite() {
-            1.0 / ext
-        } else {
-            1.0
-        };
+        let area_scale = if ext > 0.0 && ext.is_finite() && (1.0 / ext).is_finite() { 1.0 / ext } else { 1.0 };
         let ctx = Ctx { area_scale };
 
         let (root, sub) = build_par(&mut refs, 0, &bounds, &cbounds, 0, &ctx);
@@ -226,30 +206,14 @@ impl Bvh {
         let node_count = 1 + 2 * (build_pairs.len() - 1);
 
         let pairs = build_pairs.par_iter().map(|&p| NodePair::pack(p)).collect();
-        let leaf_tris = refs
-            .par_iter()
-            .map(|r| TriRec {
-                v: verts(&tris[r.idx() as usize]),
-                prim: r.idx(),
-            })
-            .collect();
-        Bvh {
-            pairs,
-            tris: leaf_tris,
-            input_count: tris.len(),
-            node_count,
-        }
+        let leaf_tris = refs.par_iter().map(|r| TriRec { v: verts(&tris[r.idx() as usize]), prim: r.idx() }).collect();
+        Bvh { pairs, tris: leaf_tris, input_count: tris.len(), node_count }
     }
 
     /// Closest hit with `t_min < t < t_max` (in units of `ray.dir`).
     pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<TriHit> {
         let (slot, h) = self.dispatch::<false>(ray, t_min, t_max)?;
-        Some(TriHit {
-            t: h.t,
-            prim: self.tris[slot as usize].prim,
-            u: h.u,
-            v: h.v,
-        })
+        Some(TriHit { t: h.t, prim: self.tris[slot as usize].prim, u: h.u, v: h.v })
     }
 
     /// Whether anything is hit with `t_min < t < t_max`; stops at the first
@@ -296,8 +260,7 @@ impl Bvh {
     /// Bytes held by nodes (including the root pair's empty slot) and the
     /// leaf-ordered triangle records (vertices + prim id).
     pub fn bytes(&self) -> usize {
-        self.pairs.len() * std::mem::size_of::<NodePair>()
-            + self.tris.len() * std::mem::size_of::<TriRec>()
+        self.pairs.len() * std::mem::size_of::<NodePair>() + self.tris.len() * std::mem::size_of::<TriRec>()
     }
 
     /// Triangles stored in the tree (input minus degenerate ones).
@@ -333,10 +296,7 @@ impl Bvh {
                 return Err(format!("depth {depth} exceeds traversal stack {STACK}"));
             }
             for i in 0..3 {
-                if !(node.min[i].is_finite()
-                    && node.max[i].is_finite()
-                    && node.min[i] <= node.max[i])
-                {
+                if !(node.min[i].is_finite() && node.max[i].is_finite() && node.min[i] <= node.max[i]) {
                     return Err(format!("bad box {node:?}"));
                 }
             }
@@ -356,9 +316,7 @@ impl Bvh {
                     }
                     for p in &rec.v {
                         if (0..3).any(|i| p[i] < node.min[i] || p[i] > node.max[i]) {
-                            return Err(format!(
-                                "triangle {prim} vertex {p:?} outside leaf {node:?}"
-                            ));
+                            return Err(format!("triangle {prim} vertex {p:?} outside leaf {node:?}"));
                         }
                     }
                 }
@@ -385,10 +343,7 @@ impl Bvh {
             return Err(format!("pair {} unreachable", p + 1));
         }
         if visited != self.node_count {
-            return Err(format!(
-                "visited {visited} nodes, node_count {}",
-                self.node_count
-            ));
+            return Err(format!("visited {visited} nodes, node_count {}", self.node_count));
         }
         Ok(())
     }
@@ -445,11 +400,7 @@ impl Bvh {
                     }
                     _ => {
                         let (near, far, t_far) = if tn0 <= tn1 { (0, 2, tn1) } else { (2, 0, tn0) };
-                        stack[sp] = Entry {
-                            a: p.meta[far],
-                            n: p.meta[far + 1],
-                            t: t_far,
-                        };
+                        stack[sp] = Entry { a: p.meta[far], n: p.meta[far + 1], t: t_far };
                         sp += 1;
                         (a, n) = (p.meta[near], p.meta[near + 1]);
                         continue;
@@ -513,10 +464,7 @@ struct TravRay {
 impl TravRay {
     fn new(o: [f32; 3], d: [f32; 3], scene: &Node) -> Self {
         // Upper bound on |x - o| per axis for every vertex and box plane.
-        let dist = (0..3).fold(0.0f32, |m, i| {
-            m.max((scene.min[i] - o[i]).abs())
-                .max((scene.max[i] - o[i]).abs())
-        });
+        let dist = (0..3).fold(0.0f32, |m, i| m.max((scene.min[i] - o[i]).abs()).max((scene.max[i] - o[i]).abs()));
         Self::with_pad(o, d, PAD_ULPS * f32::EPSILON * dist)
     }
 
@@ -539,21 +487,12 @@ impl TravRay {
     /// the hit mask (bit 0: child 0, bit 1: child 1) and both entry
     /// distances.
     #[inline(always)]
-    fn test_pair<const GUARD: bool>(
-        &self,
-        p: &NodePair,
-        t_min: f32,
-        t_max: f32,
-    ) -> (u32, f32, f32) {
+    fn test_pair<const GUARD: bool>(&self, p: &NodePair, t_min: f32, t_max: f32) -> (u32, f32, f32) {
         // Lanes: [near 0, near 1, -far 0, -far 1], accumulated by max.
         let mut r = Vec4::new(t_min, t_min, -t_max, -t_max);
         for i in 0..3 {
             // Put the near planes in lanes 0-1 for this ray's direction.
-            let b = if self.neg[i] {
-                p.axes[i].zwxy()
-            } else {
-                p.axes[i]
-            };
+            let b = if self.neg[i] { p.axes[i].zwxy() } else { p.axes[i] };
             let mut t = (b - self.org[i]) * self.inv[i];
             if GUARD {
                 // 0 * inf = NaN: the ray is parallel to this axis with its
@@ -584,10 +523,7 @@ struct Aabb {
 }
 
 impl Aabb {
-    const EMPTY: Aabb = Aabb {
-        min: Vec3A::INFINITY,
-        max: Vec3A::NEG_INFINITY,
-    };
+    const EMPTY: Aabb = Aabb { min: Vec3A::INFINITY, max: Vec3A::NEG_INFINITY };
 
     #[inline(always)]
     fn grow(&mut self, lo: Vec3A, hi: Vec3A) {
@@ -602,10 +538,7 @@ impl Aabb {
 
     #[inline(always)]
     fn union(&self, o: &Aabb) -> Aabb {
-        Aabb {
-            min: self.min.min(o.min),
-            max: self.max.max(o.max),
-        }
+        Aabb { min: self.min.min(o.min), max: self.max.max(o.max) }
     }
 
     /// Half surface area of the box scaled by `s`; 0 for an empty box.
@@ -633,10 +566,7 @@ impl PrimRef {
     fn new(t: &TriVerts, idx: u32) -> Self {
         let [a, b, c] = t.map(Vec3A::from_array);
         let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
-        PrimRef {
-            lo: lo.extend((idx & 0xFFFF) as f32),
-            hi: hi.extend((idx >> 16) as f32),
-        }
+        PrimRef { lo: lo.extend((idx & 0xFFFF) as f32), hi: hi.extend((idx >> 16) as f32) }
     }
 
     #[inline(always)]
@@ -678,22 +608,11 @@ enum Sub {
     Par(Box<(Node, Sub, Node, Sub)>),
 }
 
-fn build_par(
-    refs: &mut [PrimRef],
-    base: usize,
-    bounds: &Aabb,
-    cb: &Aabb,
-    depth: u32,
-    ctx: &Ctx,
-) -> (Node, Sub) {
+fn build_par(refs: &mut [PrimRef], base: usize, bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &Ctx) -> (Node, Sub) {
     if refs.len() < PAR_MIN {
         let mut out = Vec::new();
         let node = build_serial(refs, base, bounds, cb, depth, ctx, &mut out);
-        let sub = if node.is_leaf() {
-            Sub::Leaf
-        } else {
-            Sub::Serial(out)
-        };
+        let sub = if node.is_leaf() { Sub::Leaf } else { Sub::Serial(out) };
         return (node, sub);
     }
     match split_node(refs, bounds, cb, depth, ctx) {
@@ -704,10 +623,7 @@ fn build_par(
                 || build_par(l, base, &s.bounds[0], &s.cbounds[0], depth + 1, ctx),
                 || build_par(r, base + s.mid, &s.bounds[1], &s.cbounds[1], depth + 1, ctx),
             );
-            (
-                Node::new(bounds, 0, 0),
-                Sub::Par(Box::new((ln, ls, rn, rs))),
-            )
+            (Node::new(bounds, 0, 0), Sub::Par(Box::new((ln, ls, rn, rs))))
         }
     }
 }
@@ -731,15 +647,7 @@ fn build_serial(
             out.push([Node::EMPTY; 2]);
             let (l, r) = refs.split_at_mut(s.mid);
             let ln = build_serial(l, base, &s.bounds[0], &s.cbounds[0], depth + 1, ctx, out);
-            let rn = build_serial(
-                r,
-                base + s.mid,
-                &s.bounds[1],
-                &s.cbounds[1],
-                depth + 1,
-                ctx,
-                out,
-            );
+            let rn = build_serial(r, base + s.mid, &s.bounds[1], &s.cbounds[1], depth + 1, ctx, out);
             out[p] = [ln, rn];
             Node::new(bounds, p as u32, 0)
         }
@@ -783,13 +691,7 @@ fn bin_of(f: f32) -> usize {
 }
 
 /// Chooses and performs a split, or returns `None` for a leaf.
-fn split_node(
-    refs: &mut [PrimRef],
-    bounds: &Aabb,
-    cb: &Aabb,
-    depth: u32,
-    ctx: &Ctx,
-) -> Option<Split> {
+fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &Ctx) -> Option<Split> {
     let n = refs.len();
     if n <= 1 {
         return None;
@@ -805,11 +707,7 @@ fn split_node(
     }
 
     // Bin all three axes in one pass over the references.
-    let scale = Vec3A::select(
-        cext.cmpgt(Vec3A::ZERO),
-        Vec3A::splat(BINS as f32) / cext,
-        Vec3A::ZERO,
-    );
+    let scale = Vec3A::select(cext.cmpgt(Vec3A::ZERO), Vec3A::splat(BINS as f32) / cext, Vec3A::ZERO);
     let cmin = cb.min;
     let mut bins = [[Aabb::EMPTY; BINS]; 3];
     let mut counts = [[0u32; BINS]; 3];
@@ -879,35 +777,22 @@ fn split_node(
         }
     }
     debug_assert_eq!(i as u32, counts[axis][..split].iter().sum::<u32>());
-    let lb = bins[axis][..split]
-        .iter()
-        .fold(Aabb::EMPTY, |a, b| a.union(b));
-    let rb = bins[axis][split..]
-        .iter()
-        .fold(Aabb::EMPTY, |a, b| a.union(b));
-    Some(Split {
-        mid: i,
-        bounds: [lb, rb],
-        cbounds: [lcb, rcb],
-    })
+    let lb = bins[axis][..split].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
+    let rb = bins[axis][split..].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
+    Some(Split { mid: i, bounds: [lb, rb], cbounds: [lcb, rcb] })
 }
 
 fn scan(refs: &[PrimRef]) -> (Aabb, Aabb) {
-    refs.iter()
-        .fold((Aabb::EMPTY, Aabb::EMPTY), |(mut b, mut c), r| {
-            b.grow(r.lo(), r.hi());
-            c.grow_point(r.centroid2());
-            (b, c)
-        })
+    refs.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(mut b, mut c), r| {
+        b.grow(r.lo(), r.hi());
+        c.grow_point(r.centroid2());
+        (b, c)
+    })
 }
 
 fn split_at(refs: &[PrimRef], mid: usize) -> Split {
     let (l, r) = (scan(&refs[..mid]), scan(&refs[mid..]));
-    Split {
-        mid,
-        bounds: [l.0, r.0],
-        cbounds: [l.1, r.1],
-    }
+    Split { mid, bounds: [l.0, r.0], cbounds: [l.1, r.1] }
 }
 
 /// Object-median split on the widest centroid axis (depth-limit fallback).
@@ -915,9 +800,7 @@ fn median_split(refs: &mut [PrimRef], cb: &Aabb) -> Split {
     let e = (cb.max - cb.min).to_array();
     let axis = (0..3).fold(0, |m, i| if e[i] > e[m] { i } else { m });
     let mid = refs.len() / 2;
-    refs.select_nth_unstable_by(mid, |a, b| {
-        a.centroid2().to_array()[axis].total_cmp(&b.centroid2().to_array()[axis])
-    });
+    refs.select_nth_unstable_by(mid, |a, b| a.centroid2().to_array()[axis].total_cmp(&b.centroid2().to_array()[axis]));
     split_at(refs, mid)
 }
 
@@ -969,21 +852,13 @@ mod tests {
         while tris.len() < n {
             let c = rng.vec(-10.0, 10.0);
             let size = if rng.below(10) == 0 { 5.0 } else { 0.8 };
-            let t = [
-                c + rng.vec(-size, size),
-                c + rng.vec(-size, size),
-                c + rng.vec(-size, size),
-            ];
+            let t = [c + rng.vec(-size, size), c + rng.vec(-size, size), c + rng.vec(-size, size)];
             let t = match rng.below(20) {
-                0 => [t[0]; 3],                                // point
-                1 => [t[0], t[0], t[1]],                       // repeated vertex
-                2 => [t[0], t[1], t[0] + (t[1] - t[0]) * 2.0], // (nearly) collinear
-                3 => [c, c + Vec3::X, c + Vec3::X * 2.0],      // exactly collinear
-                4 => [
-                    c,
-                    c + Vec3::new(1.0, 0.0, 0.0),
-                    c + Vec3::new(0.0, 0.0, 1.0),
-                ], // axis-aligned
+                0 => [t[0]; 3],                                                       // point
+                1 => [t[0], t[0], t[1]],                                              // repeated vertex
+                2 => [t[0], t[1], t[0] + (t[1] - t[0]) * 2.0],                        // (nearly) collinear
+                3 => [c, c + Vec3::X, c + Vec3::X * 2.0],                             // exactly collinear
+                4 => [c, c + Vec3::new(1.0, 0.0, 0.0), c + Vec3::new(0.0, 0.0, 1.0)], // axis-aligned
                 _ => t,
             };
             let copies = if rng.below(50) == 0 { 20 } else { 1 };
@@ -1007,12 +882,7 @@ mod tests {
             }
             if let Some(h) = triangle::intersect(&rs, &v, t_min, t_hi) {
                 t_hi = h.t;
-                best = Some(TriHit {
-                    t: h.t,
-                    prim: i as u32,
-                    u: h.u,
-                    v: h.v,
-                });
+                best = Some(TriHit { t: h.t, prim: i as u32, u: h.u, v: h.v });
             }
         }
         best
@@ -1026,11 +896,7 @@ mod tests {
         let target = if rng.below(2) == 0 && !tris.is_empty() {
             let t = tris[rng.below(tris.len())];
             let (a, b) = (rng.f(), rng.f());
-            let (a, b) = if a + b > 1.0 {
-                (1.0 - a, 1.0 - b)
-            } else {
-                (a, b)
-            };
+            let (a, b) = if a + b > 1.0 { (1.0 - a, 1.0 - b) } else { (a, b) };
             t[0] + (t[1] - t[0]) * a + (t[2] - t[0]) * b
         } else {
             rng.vec(-12.0, 12.0)
@@ -1070,16 +936,8 @@ mod tests {
             };
             let got = bvh.intersect(&ray, t_min, t_max);
             let want = brute(tris, &ray, t_min, t_max);
-            assert_eq!(
-                got.is_some(),
-                want.is_some(),
-                "ray {k} {ray:?} [{t_min}, {t_max}]: bvh {got:?} brute {want:?}"
-            );
-            assert_eq!(
-                bvh.occluded(&ray, t_min, t_max),
-                want.is_some(),
-                "occluded, ray {k} {ray:?}"
-            );
+            assert_eq!(got.is_some(), want.is_some(), "ray {k} {ray:?} [{t_min}, {t_max}]: bvh {got:?} brute {want:?}");
+            assert_eq!(bvh.occluded(&ray, t_min, t_max), want.is_some(), "occluded, ray {k} {ray:?}");
             if let (Some(g), Some(w)) = (got, want) {
                 hits += 1;
                 assert!(!g.t.is_nan() && !g.u.is_nan() && !g.v.is_nan());
@@ -1089,8 +947,7 @@ mod tests {
                 assert_eq!(g.t, w.t, "ray {k} {ray:?}: bvh {g:?} brute {w:?}");
                 if g.prim != w.prim {
                     let rs = RaySpace::new(ray.origin.to_array(), ray.dir.to_array()).unwrap();
-                    let h = triangle::intersect(&rs, &verts(&tris[g.prim as usize]), t_min, t_max)
-                        .unwrap();
+                    let h = triangle::intersect(&rs, &verts(&tris[g.prim as usize]), t_min, t_max).unwrap();
                     assert_eq!(h.t, g.t, "tie must be an exact tie");
                 }
             }
@@ -1102,10 +959,7 @@ mod tests {
     fn empty_input_builds_validates_and_never_hits() {
         let bvh = Bvh::build(&[]);
         bvh.validate().unwrap();
-        assert_eq!(
-            (bvh.triangle_count(), bvh.node_count(), bvh.sah_cost()),
-            (0, 0, 0.0)
-        );
+        assert_eq!((bvh.triangle_count(), bvh.node_count(), bvh.sah_cost()), (0, 0, 0.0));
         let ray = Ray::new(Vec3::ZERO, Vec3::X);
         assert!(bvh.intersect(&ray, 0.0, f32::INFINITY).is_none());
         assert!(!bvh.occluded(&ray, 0.0, f32::INFINITY));
@@ -1128,9 +982,7 @@ mod tests {
         let mut rng = Rng(7);
         for _ in 0..1000 {
             let ray = Ray::new(rng.vec(-5.0, 5.0), rng.unit());
-            assert!(bvh
-                .intersect(&ray, f32::NEG_INFINITY, f32::INFINITY)
-                .is_none());
+            assert!(bvh.intersect(&ray, f32::NEG_INFINITY, f32::INFINITY).is_none());
         }
     }
 
@@ -1139,22 +991,13 @@ mod tests {
         // Exact agreement: hit/miss identical, closest t bit-identical.
         let mut rng = Rng(0xB0B);
         let mut total_hits = 0;
-        for &(n, rays) in &[
-            (1usize, 500usize),
-            (2, 500),
-            (9, 1000),
-            (300, 3000),
-            (5000, 3000),
-        ] {
+        for &(n, rays) in &[(1usize, 500usize), (2, 500), (9, 1000), (300, 3000), (5000, 3000)] {
             let tris = soup(&mut rng, n);
             let bvh = Bvh::build(&tris);
             bvh.validate().unwrap();
             total_hits += assert_matches_brute(&bvh, &tris, &mut rng, rays);
         }
-        assert!(
-            total_hits > 1000,
-            "test should exercise hits, got {total_hits}"
-        );
+        assert!(total_hits > 1000, "test should exercise hits, got {total_hits}");
     }
 
     #[test]
@@ -1165,10 +1008,7 @@ mod tests {
         let mut rng = Rng(0x5CA1E);
         for e in [-90, 90] {
             let s = 2f32.powi(e);
-            let tris: Vec<[Vec3; 3]> = soup(&mut rng, 2000)
-                .iter()
-                .map(|t| t.map(|p| p * s))
-                .collect();
+            let tris: Vec<[Vec3; 3]> = soup(&mut rng, 2000).iter().map(|t| t.map(|p| p * s)).collect();
             let bvh = Bvh::build(&tris);
             bvh.validate().unwrap();
             // Rays are drawn at unit scale (aimed at these) and then scaled.
@@ -1177,11 +1017,7 @@ mod tests {
             for k in 0..3000 {
                 let r = random_ray(&mut rng, &unscaled);
                 let ray = Ray::new(r.origin * s, r.dir * s);
-                let (t_min, t_max) = if k % 2 == 0 {
-                    (0.0, f32::INFINITY)
-                } else {
-                    (0.1, 1.0)
-                };
+                let (t_min, t_max) = if k % 2 == 0 { (0.0, f32::INFINITY) } else { (0.1, 1.0) };
                 let got = bvh.intersect(&ray, t_min, t_max);
                 let want = brute(&tris, &ray, t_min, t_max);
                 assert_eq!(got.map(|h| h.t), want.map(|h| h.t), "2^{e} ray {k} {ray:?}");
@@ -1197,10 +1033,7 @@ mod tests {
         // No padding, origin exactly on the box's min-x plane, direction
         // with x = +0 or -0: (min.x - o.x) * inf = 0 * inf = NaN, which must
         // leave the x interval unconstrained (the boundary is inside).
-        let b = Aabb {
-            min: Vec3A::new(1.0, -1.0, 2.0),
-            max: Vec3A::new(3.0, 1.0, 4.0),
-        };
+        let b = Aabb { min: Vec3A::new(1.0, -1.0, 2.0), max: Vec3A::new(3.0, 1.0, 4.0) };
         let pair = NodePair::pack([Node::new(&b, 0, 1), Node::EMPTY]);
         for dx in [0.0, -0.0] {
             for ox in [1.0, 3.0, 2.0] {
@@ -1224,11 +1057,7 @@ mod tests {
         for (ray, t0, t1) in [
             (Ray::new(Vec3::ZERO, Vec3::ZERO), 0.0, f32::INFINITY),
             (Ray::new(Vec3::NAN, Vec3::X), 0.0, f32::INFINITY),
-            (
-                Ray::new(Vec3::ZERO, Vec3::new(f32::NAN, 1.0, 0.0)),
-                0.0,
-                f32::INFINITY,
-            ),
+            (Ray::new(Vec3::ZERO, Vec3::new(f32::NAN, 1.0, 0.0)), 0.0, f32::INFINITY),
             (good, f32::NAN, f32::INFINITY),
             (good, 0.0, f32::NAN),
             (good, 5.0, 5.0),
@@ -1253,19 +1082,14 @@ mod tests {
                 .map(|i| {
                     let x = 2f32.powi(-(i % 120)) * if i % 2 == 0 { 1.0 } else { -1.0 };
                     let s = x.abs() * 0.25;
-                    [
-                        Vec3::new(x, 0.0, 0.0),
-                        Vec3::new(x + s, s, 0.0),
-                        Vec3::new(x, s, s),
-                    ]
+                    [Vec3::new(x, 0.0, 0.0), Vec3::new(x + s, s, 0.0), Vec3::new(x, s, s)]
                 })
                 .collect(),
         );
         meshes.push(vec![[Vec3::ZERO, Vec3::X, Vec3::Y]; 5000]);
         for tris in &meshes {
             let bvh = Bvh::build(tris);
-            bvh.validate()
-                .unwrap_or_else(|e| panic!("{} tris: {e}", tris.len()));
+            bvh.validate().unwrap_or_else(|e| panic!("{} tris: {e}", tris.len()));
             let c = bvh.sah_cost();
             assert!(c.is_finite() && c > 0.0, "sah {c}");
             assert!(bvh.node_count() >= 1 && bvh.bytes() > 0);
@@ -1277,10 +1101,7 @@ mod tests {
         let tris = uv_sphere(120, 240);
         assert!(tris.len() > 4 * PAR_MIN);
         let par = Bvh::build(&tris);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let ser = pool.install(|| Bvh::build(&tris));
         assert!(par.pairs == ser.pairs && par.tris == ser.tris);
     }
@@ -1347,20 +1168,11 @@ mod tests {
                 .collect();
         }
         let tris = f.iter().map(|t| t.map(|i| v[i as usize])).collect();
-        let mut edges: Vec<(u32, u32)> = f
-            .iter()
-            .flat_map(|&[a, b, c]| [(a, b), (b, c), (c, a)])
-            .map(|(a, b)| (a.min(b), a.max(b)))
-            .collect();
+        let mut edges: Vec<(u32, u32)> =
+            f.iter().flat_map(|&[a, b, c]| [(a, b), (b, c), (c, a)]).map(|(a, b)| (a.min(b), a.max(b))).collect();
         edges.sort_unstable();
         edges.dedup();
-        (
-            tris,
-            edges
-                .iter()
-                .map(|&(a, b)| (v[a as usize], v[b as usize]))
-                .collect(),
-        )
+        (tris, edges.iter().map(|&(a, b)| (v[a as usize], v[b as usize])).collect())
     }
 
     /// Axis-aligned cube [-s, s]^3, each face an n x n grid of quads (n a
@@ -1422,9 +1234,7 @@ mod tests {
             }
             n += 1;
             let ray = Ray::new(o, d);
-            let h = bvh
-                .intersect(&ray, 0.0, f32::INFINITY)
-                .unwrap_or_else(|| panic!("leak: {ray:?}"));
+            let h = bvh.intersect(&ray, 0.0, f32::INFINITY).unwrap_or_else(|| panic!("leak: {ray:?}"));
             assert!((h.t - 1.0).abs() < 1e-4, "{ray:?} hit at t = {}", h.t);
             assert!(bvh.occluded(&ray, 0.0, f32::INFINITY));
         }
@@ -1462,14 +1272,8 @@ mod tests {
                 Vec3::from_array(p)
             };
             let check = |ray: Ray, t: f32| {
-                let hit = bvh
-                    .intersect(&ray, 0.0, f32::INFINITY)
-                    .unwrap_or_else(|| panic!("2^{e} leak: {ray:?}"));
-                assert!(
-                    (hit.t - t).abs() <= 1e-4 * t,
-                    "2^{e}: {ray:?} t = {} want {t}",
-                    hit.t
-                );
+                let hit = bvh.intersect(&ray, 0.0, f32::INFINITY).unwrap_or_else(|| panic!("2^{e} leak: {ray:?}"));
+                assert!((hit.t - t).abs() <= 1e-4 * t, "2^{e}: {ray:?} t = {} want {t}", hit.t);
                 assert!(bvh.occluded(&ray, 0.0, f32::INFINITY));
             };
             for _ in 0..25_000 {
@@ -1537,10 +1341,7 @@ mod tests {
         let t = Instant::now();
         let bvh = Bvh::build(&tris);
         let par_s = t.elapsed().as_secs_f64();
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let t = Instant::now();
         let ser = pool.install(|| Bvh::build(&tris));
         let ser_s = t.elapsed().as_secs_f64();
@@ -1583,21 +1384,13 @@ mod tests {
             })
             .collect();
         // (b) random origins near the sphere, uniformly random directions.
-        let random: Vec<Ray> = (0..n)
-            .map(|_| Ray::new(rng.unit() * rng.range(1.2, 3.0), rng.unit()))
-            .collect();
+        let random: Vec<Ray> = (0..n).map(|_| Ray::new(rng.unit() * rng.range(1.2, 3.0), rng.unit())).collect();
         for (name, rays) in [("aimed", &aimed), ("random-dir", &random)] {
             let t = Instant::now();
-            let hits = rays
-                .iter()
-                .filter(|r| bvh.intersect(r, 0.0, f32::INFINITY).is_some())
-                .count();
+            let hits = rays.iter().filter(|r| bvh.intersect(r, 0.0, f32::INFINITY).is_some()).count();
             let closest = t.elapsed().as_secs_f64();
             let t = Instant::now();
-            let occ = rays
-                .iter()
-                .filter(|r| bvh.occluded(r, 0.0, f32::INFINITY))
-                .count();
+            let occ = rays.iter().filter(|r| bvh.occluded(r, 0.0, f32::INFINITY)).count();
             let any = t.elapsed().as_secs_f64();
             assert_eq!(hits, occ);
             println!(

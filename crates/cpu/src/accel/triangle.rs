@@ -80,15 +80,7 @@ impl RaySpace {
             std::mem::swap(&mut kx, &mut ky);
         }
         let dz = dir[kz as usize];
-        Some(Self {
-            org,
-            kx,
-            ky,
-            kz,
-            sx: dir[kx as usize] / dz,
-            sy: dir[ky as usize] / dz,
-            sz: 1.0 / dz,
-        })
+        Some(Self { org, kx, ky, kz, sx: dir[kx as usize] / dz, sy: dir[ky as usize] / dz, sz: 1.0 / dz })
     }
 }
 
@@ -146,11 +138,7 @@ pub(crate) fn intersect(rs: &RaySpace, tri: &TriVerts, t_min: f32, t_max: f32) -
     let inv_det = 1.0 / det;
     let t = (u * az + v * bz + w * cz) * rs.sz * inv_det;
     if t > t_min && t < t_max {
-        Some(Hit {
-            t,
-            u: v * inv_det,
-            v: w * inv_det,
-        })
+        Some(Hit { t, u: v * inv_det, v: w * inv_det })
     } else if t.is_finite() {
         None
     } else {
@@ -182,11 +170,7 @@ fn intersect_f64(xy: [f32; 6], z: [f32; 3], sz: f32, t_min: f32, t_max: f32) -> 
     let inv_det = 1.0 / det;
     let t = ((u * az + v * bz + w * cz) * f64::from(sz) * inv_det) as f32;
     if t > t_min && t < t_max {
-        Some(Hit {
-            t,
-            u: (v * inv_det) as f32,
-            v: (w * inv_det) as f32,
-        })
+        Some(Hit { t, u: (v * inv_det) as f32, v: (w * inv_det) as f32 })
     } else {
         None
     }
@@ -204,11 +188,7 @@ pub(crate) fn is_degenerate(tri: &TriVerts) -> bool {
     let [a, b, c] = tri.map(|p| p.map(f64::from));
     let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
     let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-    let n = [
-        e1[1] * e2[2] - e1[2] * e2[1],
-        e1[2] * e2[0] - e1[0] * e2[2],
-        e1[0] * e2[1] - e1[1] * e2[0],
-    ];
+    let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
     n == [0.0; 3]
 }
 
@@ -224,13 +204,7 @@ mod tests {
 
     #[test]
     fn hit_inside_reports_t_and_barycentrics_within_1e_6() {
-        let h = intersect(
-            &rs([0.25, 0.5, 2.0], [0.0, 0.0, -1.0]),
-            &UNIT,
-            0.0,
-            f32::INFINITY,
-        )
-        .expect("hit");
+        let h = intersect(&rs([0.25, 0.5, 2.0], [0.0, 0.0, -1.0]), &UNIT, 0.0, f32::INFINITY).expect("hit");
         assert!((h.t - 2.0).abs() < 1e-6);
         assert!((h.u - 0.25).abs() < 1e-6, "u = weight of v1 = x");
         assert!((h.v - 0.5).abs() < 1e-6, "v = weight of v2 = y");
@@ -243,14 +217,8 @@ mod tests {
             for d in [[0.0, 0.0, -1.0], [0.1, -0.2, -3.0]] {
                 let r = rs([0.2, 0.2, 1.0], d);
                 let h = intersect(&r, &tri, 0.0, f32::INFINITY).expect("hit");
-                assert!(
-                    intersect(&r, &tri, h.t, f32::INFINITY).is_none(),
-                    "t_min is exclusive"
-                );
-                assert!(
-                    intersect(&r, &tri, 0.0, h.t).is_none(),
-                    "t_max is exclusive"
-                );
+                assert!(intersect(&r, &tri, h.t, f32::INFINITY).is_none(), "t_min is exclusive");
+                assert!(intersect(&r, &tri, 0.0, h.t).is_none(), "t_max is exclusive");
             }
         }
     }
@@ -259,14 +227,7 @@ mod tests {
     fn exact_edges_and_vertices_are_inside() {
         // Points exactly on the edges and at the vertices, axis-aligned ray:
         // every edge function is exactly 0 somewhere, exercising the f64 path.
-        for p in [
-            [0.5, 0.0],
-            [0.0, 0.5],
-            [0.5, 0.5],
-            [0.0, 0.0],
-            [1.0, 0.0],
-            [0.0, 1.0],
-        ] {
+        for p in [[0.5, 0.0], [0.0, 0.5], [0.5, 0.5], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]] {
             let r = rs([p[0], p[1], 1.0], [0.0, 0.0, -1.0]);
             assert!(intersect(&r, &UNIT, 0.0, f32::INFINITY).is_some(), "{p:?}");
         }
