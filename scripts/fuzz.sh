@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../fuzz"
 secs="${1:-600}"
-targets=(scene_toml scene_json obj image)
+targets=(scene_toml scene_json obj image gltf)
 cargo +nightly fuzz build >/dev/null
 mkdir -p logs
 for t in "${targets[@]}"; do

@@ -148,38 +148,6 @@ pub fn load(path: &Path) -> Result<Image, String> {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Found by fuzzing (fuzz/artifacts/image): a malformed header that hung the EXR reader.
-    #[test]
-    fn malformed_exr_is_an_error_quickly() {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz-exr-timeout.exr");
-        let t = std::time::Instant::now();
-        assert!(load(&p).is_err());
-        assert!(t.elapsed().as_secs_f64() < 2.0, "took {:?}", t.elapsed());
-    }
-
-    #[test]
-    fn exr_round_trips_linear_radiance_exactly() {
-        let dir = std::env::temp_dir().join(format!("illum-img-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let mut img = Image::new(3, 2);
-        img.set(2, 1, Vec3::new(123.5, 1e-6, 7.0));
-        let p = dir.join("a.exr");
-        save(&img, &p, 3.0, Tonemap::Aces).unwrap();
-        assert_eq!(load(&p).unwrap(), img);
-        let leftovers: Vec<_> = std::fs::read_dir(&dir)
-            .unwrap()
-            .filter_map(|e| e.ok())
-            .filter(|e| e.file_name().to_string_lossy().contains("illum-tmp"))
-            .collect();
-        assert!(leftovers.is_empty());
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
-}
-
 /// Largest image side illum reads or writes (as for renders).
 pub const MAX_SIDE: usize = 16384;
 
@@ -265,4 +233,36 @@ pub fn load_exr_channels(path: &Path) -> Result<ExrChannels, String> {
         })
         .collect();
     Ok((size.width() as u32, size.height() as u32, chans))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Found by fuzzing (fuzz/artifacts/image): a malformed header that hung the EXR reader.
+    #[test]
+    fn malformed_exr_is_an_error_quickly() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz-exr-timeout.exr");
+        let t = std::time::Instant::now();
+        assert!(load(&p).is_err());
+        assert!(t.elapsed().as_secs_f64() < 2.0, "took {:?}", t.elapsed());
+    }
+
+    #[test]
+    fn exr_round_trips_linear_radiance_exactly() {
+        let dir = std::env::temp_dir().join(format!("illum-img-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut img = Image::new(3, 2);
+        img.set(2, 1, Vec3::new(123.5, 1e-6, 7.0));
+        let p = dir.join("a.exr");
+        save(&img, &p, 3.0, Tonemap::Aces).unwrap();
+        assert_eq!(load(&p).unwrap(), img);
+        let leftovers: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains("illum-tmp"))
+            .collect();
+        assert!(leftovers.is_empty());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -345,7 +345,7 @@ fn _brdf<'py>(
     v: PyReadonlyArray2<f64>,
     shininess: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    if !(shininess >= 0.0) || !shininess.is_finite() {
+    if shininess.is_nan() || shininess < 0.0 || !shininess.is_finite() {
         return Err(PyValueError::new_err(format!("shininess must be a finite number ≥ 0, got {shininess}")));
     }
     let (n, l, v) = (rows(&n, "n")?, rows(&l, "l")?, rows(&v, "v")?);
@@ -377,7 +377,7 @@ fn _spot_factor<'py>(
     falloff: &str,
     inner: Option<f64>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    if !(cutoff > 0.0 && cutoff < 90.0) {
+    if cutoff.is_nan() || cutoff <= 0.0 || cutoff >= 90.0 {
         return Err(PyValueError::new_err(format!("cutoff must be in 0 < cutoff < 90 degrees, got {cutoff}")));
     }
     let f = match falloff {
