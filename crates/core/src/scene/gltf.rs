@@ -36,6 +36,22 @@ pub const MAX_SHININESS: f32 = 1e4;
 pub const AUTO_FOV: f32 = 40.0;
 
 /// Whether a path names a glTF file (by extension).
+/// A binary glTF's 12-byte header must declare a total length of at least the header and at
+/// most the file (found by fuzzing: a shorter length underflows inside the gltf crate).
+fn check_glb_header(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    if bytes.len() >= 4 && &bytes[..4] == b"glTF" {
+        let len = bytes.get(8..12).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+        match len {
+            Some(l) if (12..=bytes.len()).contains(&l) => {}
+            Some(l) => {
+                return Err(format!("{}: GLB header declares {l} bytes, the file has {}", path.display(), bytes.len()))
+            }
+            None => return Err(format!("{}: truncated GLB header", path.display())),
+        }
+    }
+    Ok(())
+}
+
 pub fn is_gltf(path: &Path) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
@@ -77,6 +93,7 @@ fn read_file(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>), S
         return Err(format!("mesh file not found: {}", path.display()));
     }
     let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    check_glb_header(path, &bytes)?;
     let g =
         gltf::Gltf::from_slice(&bytes).map_err(|e| format!("{}: not a valid glTF 2.0 file: {e}", path.display()))?;
     let buffers = gltf::import_buffers(&g.document, path.parent(), g.blob)
@@ -773,5 +790,13 @@ mod tests {
         let e = load_scene(&p2).unwrap_err().to_string();
         assert!(e.contains("bad.gltf"), "{e}");
         std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    /// Found by fuzzing (fuzz/artifacts/gltf): a GLB header length below 12 underflowed in gltf.
+    #[test]
+    fn glb_with_a_short_header_length_is_an_error() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz-glb-short-length.glb");
+        let err = load_scene(&p).unwrap_err().to_string();
+        assert!(err.contains("GLB header declares"), "{err}");
     }
 }
