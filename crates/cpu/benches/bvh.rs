@@ -4,7 +4,6 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::Vec3;
-use illum_core::scene::Shape;
 use illum_cpu::accel::{Bvh, Ray};
 use illum_cpu::bench::{displaced_sphere_scene, frame_rays};
 use illum_cpu::World;
@@ -24,12 +23,7 @@ fn benches(c: &mut Criterion) {
     let mut s = scene();
     s.render.width = 320;
     s.render.height = 180;
-    let tris: Vec<[Vec3; 3]> = s
-        .objects
-        .iter()
-        .filter_map(|o| if let Shape::Mesh(m) = &o.shape { Some(m) } else { None })
-        .flat_map(|m| (0..m.triangles.len()).map(|i| m.triangle(i)))
-        .collect();
+    let tris: Vec<[Vec3; 3]> = s.mesh_triangles();
     let mut g = c.benchmark_group("build");
     g.sample_size(10);
     g.bench_function("illum", |b| b.iter(|| Bvh::build(&tris)));

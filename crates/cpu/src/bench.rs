@@ -153,12 +153,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
     let runs = opts.runs.max(5);
     pool.install(|| {
         let world = World::new(scene);
-        let mesh_tris: Vec<[Vec3; 3]> = scene
-            .objects
-            .iter()
-            .filter_map(|o| if let Shape::Mesh(m) = &o.shape { Some(m) } else { None })
-            .flat_map(|m| (0..m.triangles.len()).map(|i| m.triangle(i)))
-            .collect();
+        let mesh_tris: Vec<[Vec3; 3]> = scene.mesh_triangles();
         let build_s = time(runs, || Bvh::build(&mesh_tris).node_count());
         let bvh = &world.bvh;
         let n_tri = mesh_tris.len().max(1);

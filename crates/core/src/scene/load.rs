@@ -29,18 +29,7 @@ pub enum Format {
 
 /// Loads a scene file; the format follows the extension (.json → JSON, else TOML).
 pub fn load_file(path: &Path) -> Result<Scene, SceneError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
-        file: file.clone(),
-        line: None,
-        key: String::new(),
-        message: format!("cannot read scene file: {e}"),
-    })?;
-    let json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
-    let format = if json { Format::Json } else { Format::Toml };
-    let mut scene = load_str(&text, &file, format, path.parent())?;
-    scene.source = Some(path.to_path_buf());
-    Ok(scene)
+    super::set::SceneText::read(path)?.load(&[])
 }
 
 /// Loads a scene from text. `file` names it in errors; relative mesh paths resolve in `base_dir`.

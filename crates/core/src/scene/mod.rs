@@ -208,6 +208,15 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// Every mesh triangle in world space, objects in order.
+    pub fn mesh_triangles(&self) -> Vec<[Vec3; 3]> {
+        self.objects
+            .iter()
+            .filter_map(|o| if let Shape::Mesh(m) = &o.shape { Some(m) } else { None })
+            .flat_map(|m| (0..m.triangles.len()).map(|i| m.triangle(i)))
+            .collect()
+    }
+
     pub fn triangle_count(&self) -> usize {
         self.objects.iter().map(|o| if let Shape::Mesh(m) = &o.shape { m.triangles.len() } else { 0 }).sum()
     }
