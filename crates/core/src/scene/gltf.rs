@@ -52,6 +52,26 @@ fn check_glb_header(path: &Path, bytes: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
+/// Every mesh primitive's accessor indices must exist before the gltf crate validates the
+/// document: its validation indexes the accessors with them unchecked (found by fuzzing:
+/// `POSITION: 5` with 4 accessors panicked inside gltf-json).
+fn check_accessor_indices(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    let Ok(g) = gltf::Gltf::from_slice_without_validation(bytes) else { return Ok(()) }; // reported by from_slice
+    let n = g.document.as_json().accessors.len();
+    for (mi, m) in g.document.as_json().meshes.iter().enumerate() {
+        for (pi, p) in m.primitives.iter().enumerate() {
+            let bad = p.attributes.values().map(|a| a.value()).chain(p.indices.map(|i| i.value())).find(|&i| i >= n);
+            if let Some(i) = bad {
+                return Err(format!(
+                    "{}: meshes[{mi}].primitives[{pi}] refers to accessor {i}, but there are {n}",
+                    path.display()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 pub fn is_gltf(path: &Path) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
@@ -94,6 +114,7 @@ fn read_file(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>), S
     }
     let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
     check_glb_header(path, &bytes)?;
+    check_accessor_indices(path, &bytes)?;
     let g =
         gltf::Gltf::from_slice(&bytes).map_err(|e| format!("{}: not a valid glTF 2.0 file: {e}", path.display()))?;
     let buffers = gltf::import_buffers(&g.document, path.parent(), g.blob)
@@ -798,5 +819,14 @@ mod tests {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz-glb-short-length.glb");
         let err = load_scene(&p).unwrap_err().to_string();
         assert!(err.contains("GLB header declares"), "{err}");
+    }
+
+    /// Found by fuzzing (fuzz/artifacts/gltf): an attribute naming a missing accessor panicked
+    /// inside the gltf crate's validation.
+    #[test]
+    fn primitive_with_a_missing_accessor_is_an_error() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz-gltf-missing-accessor.glb");
+        let err = load_scene(&p).unwrap_err().to_string();
+        assert!(err.contains("refers to accessor"), "{err}");
     }
 }
