@@ -72,6 +72,45 @@ fn check_accessor_indices(path: &Path, bytes: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
+/// The gltf crate's readers assume each accessor has the type its semantic requires (they hit
+/// `unreachable!` or an assertion otherwise; found by fuzzing): POSITION and NORMAL are VEC3 of
+/// f32, indices SCALAR of u8/u16/u32, and a buffer view's stride holds an element.
+fn check_primitive_accessors(prim: &gltf::Primitive) -> Result<(), String> {
+    use gltf::accessor::{DataType, Dimensions};
+    use gltf::mesh::Semantic;
+    let check = |what: &str, a: &gltf::Accessor, dims: Dimensions, types: &[DataType]| -> Result<(), String> {
+        if a.dimensions() != dims || !types.contains(&a.data_type()) {
+            return Err(format!(
+                "{what} accessor {} is {:?} of {:?}, expected {dims:?} of {types:?}",
+                a.index(),
+                a.dimensions(),
+                a.data_type()
+            ));
+        }
+        if let Some(stride) = a.view().and_then(|v| v.stride()) {
+            if stride < a.size() {
+                return Err(format!(
+                    "{what} accessor {}: byte stride {stride} is smaller than an element ({})",
+                    a.index(),
+                    a.size()
+                ));
+            }
+        }
+        Ok(())
+    };
+    for (sem, a) in prim.attributes() {
+        match sem {
+            Semantic::Positions => check("POSITION", &a, Dimensions::Vec3, &[DataType::F32])?,
+            Semantic::Normals => check("NORMAL", &a, Dimensions::Vec3, &[DataType::F32])?,
+            _ => {}
+        }
+    }
+    if let Some(a) = prim.indices() {
+        check("indices", &a, Dimensions::Scalar, &[DataType::U8, DataType::U16, DataType::U32])?;
+    }
+    Ok(())
+}
+
 pub fn is_gltf(path: &Path) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
@@ -264,6 +303,7 @@ impl Reader<'_> {
                 ));
                 continue;
             }
+            check_primitive_accessors(&prim).map_err(|e| format!("{}: node {nname}: {e}", self.name))?;
             let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
             let Some(pos) = reader.read_positions() else {
                 self.warnings.push(format!("{}: node {nname}: a primitive without POSITION is skipped", self.name));
@@ -828,5 +868,15 @@ mod tests {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz-gltf-missing-accessor.glb");
         let err = load_scene(&p).unwrap_err().to_string();
         assert!(err.contains("refers to accessor"), "{err}");
+    }
+
+    /// Found by fuzzing (fuzz/artifacts/gltf): accessors of the wrong type or stride panicked in
+    /// the gltf crate's readers.
+    #[test]
+    fn accessors_of_the_wrong_type_are_an_error() {
+        for f in ["fuzz-gltf-index-type.glb", "fuzz-gltf-stride.glb"] {
+            let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(f);
+            assert!(load_scene(&p).is_err(), "{f}");
+        }
     }
 }
