@@ -136,7 +136,16 @@ struct Contents {
     mesh: Mesh,
     camera: Option<(Camera, Option<f32>)>, // and its aspect ratio, if given
     lights: Vec<Light>,
+    /// Node visits so far: bounds the work a (spec-violating) cyclic or shared hierarchy causes.
+    visits: usize,
 }
+
+/// Node visits allowed for one file: a valid glTF visits each node once (a node has at most one
+/// parent), so this only stops cycles (found by fuzzing: a node that is its own child overflowed
+/// the stack) and exponential sharing.
+const MAX_NODE_VISITS: usize = 1 << 20;
+/// Hierarchy depth allowed (the recursion's stack use is bounded by it).
+const MAX_NODE_DEPTH: usize = 256;
 
 struct Reader<'a> {
     buffers: &'a [gltf::buffer::Data],
@@ -261,7 +270,16 @@ impl Reader<'_> {
         world_from_parent: Mat4,
         materials: &mut Vec<Material>,
         out: &mut Contents,
+        depth: usize,
     ) -> Result<(), String> {
+        out.visits += 1;
+        if out.visits > MAX_NODE_VISITS {
+            return Err(format!(
+                "{}: the node hierarchy has a cycle or is shared too often (node {})",
+                self.name,
+                node.index()
+            ));
+        }
         let world = world_from_parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         let nname = node.name().map(|n| format!("\"{n}\"")).unwrap_or_else(|| format!("{}", node.index()));
         if !world.is_finite() {
@@ -279,7 +297,13 @@ impl Reader<'_> {
             out.lights.push(self.light(&l, world, &nname));
         }
         for child in node.children() {
-            self.node(child, world, materials, out)?;
+            if depth >= MAX_NODE_DEPTH {
+                return Err(format!(
+                    "{}: node {nname}: the hierarchy is deeper than {MAX_NODE_DEPTH} (a cycle?)",
+                    self.name
+                ));
+            }
+            self.node(child, world, materials, out, depth + 1)?;
         }
         Ok(())
     }
@@ -446,13 +470,13 @@ fn read_contents(
         warnings
             .push(format!("{name}: textures are not supported yet, flat factors used instead of {}", tex.join(", ")));
     }
-    let mut out = Contents { mesh: Mesh::default(), camera: None, lights: Vec::new() };
+    let mut out = Contents { mesh: Mesh::default(), camera: None, lights: Vec::new(), visits: 0 };
     let mut r = Reader { buffers: &buffers, name: name.clone(), mat_map: Vec::new(), material_override, warnings };
     let scene = doc.default_scene().or_else(|| doc.scenes().next());
     match scene {
         Some(s) => {
             for n in s.nodes() {
-                r.node(n, world_from_file, materials, &mut out)?;
+                r.node(n, world_from_file, materials, &mut out, 0)?;
             }
         }
         None => {
@@ -460,7 +484,7 @@ fn read_contents(
             let children: Vec<usize> =
                 doc.nodes().flat_map(|n| n.children().map(|c| c.index()).collect::<Vec<_>>()).collect();
             for n in doc.nodes().filter(|n| !children.contains(&n.index())) {
-                r.node(n, world_from_file, materials, &mut out)?;
+                r.node(n, world_from_file, materials, &mut out, 0)?;
             }
         }
     }
@@ -874,7 +898,7 @@ mod tests {
     /// the gltf crate's readers.
     #[test]
     fn accessors_of_the_wrong_type_are_an_error() {
-        for f in ["fuzz-gltf-index-type.glb", "fuzz-gltf-stride.glb"] {
+        for f in ["fuzz-gltf-index-type.glb", "fuzz-gltf-stride.glb", "fuzz-gltf-node-cycle.glb"] {
             let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(f);
             assert!(load_scene(&p).is_err(), "{f}");
         }
