@@ -1,5 +1,5 @@
 //! `illum`: the command-line front end. Subcommands: render, check, demo, bench, and the study
-//! tools lobe, fit, compare, sheet.
+//! tools lobe, fit, compare, sheet, and the interactive viewer view.
 
 mod cmd_bench;
 mod cmd_check;
@@ -9,6 +9,7 @@ mod cmd_fit;
 mod cmd_lobe;
 mod cmd_render;
 mod cmd_sheet;
+mod cmd_view;
 mod font;
 mod layers_out;
 
@@ -24,7 +25,7 @@ point, directional and spot lights; colour, shadows and mirror reflection — in
 `physical` (energy-normalised BRDFs, Φ in watts, E = Φ/4πr², radiance out) and `lecture` (the \
 slides' equations term by term).\n\nQuick start:\n  illum render                      # the built-in `spheres` demo → illum.png\n  \
 illum demo spheres -o my.toml     # write a built-in scene to edit\n  illum render my.toml -o out.exr   # linear radiance\n  \
-illum check my.toml               # validate and summarise a scene\n\nScene files are TOML (or JSON with the same schema); see docs/scene-format.md."
+illum check my.toml               # validate and summarise a scene\n  illum view my.toml                # interactive viewer (GPU), edit materials and lights live\n\nScene files are TOML (or JSON with the same schema); see docs/scene-format.md."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -49,6 +50,8 @@ enum Command {
     Compare(cmd_compare::Args),
     /// Render a grid of variants of a scene (--vary PATH=V1,V2,…) with row and column labels
     Sheet(cmd_sheet::Args),
+    /// Open the interactive viewer: the raster engine in a window, every material and light editable live
+    View(cmd_view::Args),
 }
 
 fn main() {
@@ -62,6 +65,7 @@ fn main() {
         Command::Fit(a) => cmd_fit::run(a),
         Command::Compare(a) => cmd_compare::run(a),
         Command::Sheet(a) => cmd_sheet::run(a),
+        Command::View(a) => cmd_view::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

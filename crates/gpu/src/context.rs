@@ -59,25 +59,37 @@ impl Gpu {
             Ok(a) => a,
             Err(_) => request(wgpu::Backends::all()).await.map_err(|e| GpuError::NoAdapter(e.to_string()))?,
         };
+        let (device, queue) = adapter
+            .request_device(&Self::device_descriptor(&adapter))
+            .await
+            .map_err(|e| GpuError::Device(e.to_string()))?;
+        Ok(Gpu::from_parts(&adapter, device, queue))
+    }
+
+    /// The features and limits the raster engine asks of an adapter (also for a device that
+    /// someone else creates, e.g. the viewer's window toolkit).
+    pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
+        let want = wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
+        wgpu::DeviceDescriptor {
+            label: Some("illum"),
+            required_features: adapter.features() & want,
+            required_limits: adapter.limits(),
+            ..Default::default()
+        }
+    }
+
+    /// A `Gpu` on a device created with [`Gpu::device_descriptor`] from `adapter`.
+    pub fn from_parts(adapter: &wgpu::Adapter, device: wgpu::Device, queue: wgpu::Queue) -> Gpu {
         let info = adapter.get_info();
         let adapter_name = format!("{} ({:?})", info.name, info.backend);
-        let want = wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
-        let required_features = adapter.features() & want;
+        let has_format_features =
+            device.features().contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES);
         let flags = adapter.get_texture_format_features(crate::raster::HDR_FORMAT).flags;
         let msaa_counts = [1u32, 2, 4, 8, 16]
             .into_iter()
-            .filter(|&n| n == 1 || (!required_features.is_empty() && flags.sample_count_supported(n)))
+            .filter(|&n| n == 1 || (has_format_features && flags.sample_count_supported(n)))
             .collect();
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("illum"),
-                required_features,
-                required_limits: adapter.limits(),
-                ..Default::default()
-            })
-            .await
-            .map_err(|e| GpuError::Device(e.to_string()))?;
-        Ok(Gpu { device, queue, adapter_name, msaa_counts })
+        Gpu { device, queue, adapter_name, msaa_counts }
     }
 }
 

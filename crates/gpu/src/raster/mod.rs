@@ -383,6 +383,13 @@ pub struct Raster<'g> {
     background: Vec3,
     bind_group: wgpu::BindGroup,
     frame_buf: wgpu::Buffer,
+    materials_buf: wgpu::Buffer,
+    lights_buf: wgpu::Buffer,
+    n_lights: usize,
+    ssao_params: Option<crate::ssao::GpuSsao>,
+    /// The shadow maps depend on the lights and the geometry, not on the camera: they are
+    /// drawn again only after a change (`update_scene`, `invalidate_shadows`).
+    shadows_dirty: std::cell::Cell<bool>,
     pub frame: GpuFrame,
     shadows: crate::shadow::ShadowPass,
     ssao: crate::ssao::SsaoPass,
@@ -583,7 +590,12 @@ impl<'g> Raster<'g> {
         let depth = texture("depth", DEPTH_FORMAT, samples, att).create_view(&Default::default());
         let ms_color = ms_color_tex.create_view(&Default::default());
         let (resolved, resolve) = if samples > 1 {
-            let resolved = texture("resolved", HDR_FORMAT, 1, att | wgpu::TextureUsages::COPY_SRC);
+            let resolved = texture(
+                "resolved",
+                HDR_FORMAT,
+                1,
+                att | wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::TEXTURE_BINDING,
+            );
             let rmod = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("resolve.wgsl"),
                 source: wgpu::ShaderSource::Wgsl(RESOLVE_WGSL.into()),
@@ -647,6 +659,11 @@ impl<'g> Raster<'g> {
             background: scene.render.background,
             bind_group,
             frame_buf,
+            materials_buf: materials,
+            lights_buf: lights,
+            n_lights: data.lights.len(),
+            ssao_params: data.ssao,
+            shadows_dirty: std::cell::Cell::new(true),
             frame: data.frame,
             shadows,
             ssao,
@@ -664,8 +681,9 @@ impl<'g> Raster<'g> {
     /// Records and submits one frame into the HDR target; returns at once.
     pub fn draw(&self) -> wgpu::SubmissionIndex {
         let mut enc = self.gpu.device.create_command_encoder(&Default::default());
-        if self.frame.flags & FLAG_SHADOWS != 0 {
+        if self.frame.flags & FLAG_SHADOWS != 0 && self.shadows_dirty.get() {
             self.shadows.record(&mut enc, &self.bind_group, self.vertex_buffer.as_ref(), self.n_prims);
+            self.shadows_dirty.set(false);
         }
         if self.frame.flags & FLAG_SSAO != 0 {
             let groups = [&self.bind_group, &self.shadows.lookup_bind_group, &self.ssao.lookup_bind_group];
@@ -734,6 +752,60 @@ impl<'g> Raster<'g> {
             pass.draw(0..3, 0..1);
         }
         self.gpu.queue.submit([enc.finish()])
+    }
+
+    /// The resolved HDR target (linear radiance, `HDR_FORMAT`), e.g. for a tone-mapping pass.
+    pub fn hdr_texture(&self) -> &wgpu::Texture {
+        &self.resolved
+    }
+
+    /// Makes the next `draw` render the shadow maps again.
+    pub fn invalidate_shadows(&self) {
+        self.shadows_dirty.set(true);
+    }
+
+    /// Moves the camera (same image size): only the per-frame constants change.
+    pub fn set_camera(&mut self, camera: &illum_core::camera::Camera) {
+        let f = camera.frame(self.width, self.height);
+        let mut frame = self.frame;
+        frame.clip_from_world = clip_from_world(&f, frame.near).to_cols_array_2d();
+        frame.origin = f.origin.into();
+        frame.tan_half = f.tan_half;
+        frame.forward = f.forward.into();
+        frame.right = f.right.into();
+        frame.up = f.up.into();
+        self.update_frame(frame);
+    }
+
+    /// Takes the edited materials, lights, ambient light, convention, background and camera of
+    /// `scene` (same objects, same image size) without rebuilding the pipelines. Returns false
+    /// where the change needs a new `Raster` (a different number of lights or shadow-map
+    /// layers, or different SSAO parameters); nothing is changed then.
+    pub fn update_scene(&mut self, scene: &Scene) -> bool {
+        let data = SceneData::new(scene);
+        if data.lights.len() != self.n_lights
+            || data.shadow_views.len() != self.shadows.layer_count()
+            || data.ssao != self.ssao_params
+            || data.prims.len() as u32 != self.n_prims
+            || (scene.render.width, scene.render.height) != (self.width, self.height)
+        {
+            return false;
+        }
+        let queue = &self.gpu.queue;
+        if !data.materials.is_empty() {
+            queue.write_buffer(&self.materials_buf, 0, bytemuck::cast_slice(&data.materials));
+        }
+        if !data.lights.is_empty() {
+            queue.write_buffer(&self.lights_buf, 0, bytemuck::cast_slice(&data.lights));
+        }
+        self.shadows.update_views(queue, &data.shadow_views);
+        self.shadows_dirty.set(true);
+        self.background = scene.render.background;
+        let mut frame = data.frame;
+        // The viewer's term toggles stay as they are.
+        frame.flags = self.frame.flags;
+        self.update_frame(frame);
+        true
     }
 
     /// Uploads a changed `frame` (e.g. its term `flags`) for the next draw.

@@ -158,6 +158,9 @@ pub(crate) struct ShadowPass {
     view_bind_group: wgpu::BindGroup,
     /// Byte stride of the per-layer GpuShadowView uniforms (the dynamic-offset alignment).
     stride: u32,
+    /// The per-layer views: a storage buffer for the lookup, a uniform buffer for the passes.
+    views_buf: wgpu::Buffer,
+    view_buf: wgpu::Buffer,
     mesh_pipeline: wgpu::RenderPipeline,
     proxy_pipeline: wgpu::RenderPipeline,
     pub(crate) lookup_layout: wgpu::BindGroupLayout,
@@ -253,7 +256,7 @@ impl ShadowPass {
         let view_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("shadow view"),
             contents: &bytes,
-            usage: wgpu::BufferUsages::UNIFORM,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("shadow view"),
@@ -340,7 +343,39 @@ impl ShadowPass {
             multiview_mask: None,
             cache: None,
         });
-        ShadowPass { layers, view_bind_group, stride, mesh_pipeline, proxy_pipeline, lookup_layout, lookup_bind_group }
+        ShadowPass {
+            layers,
+            view_bind_group,
+            stride,
+            views_buf,
+            view_buf,
+            mesh_pipeline,
+            proxy_pipeline,
+            lookup_layout,
+            lookup_bind_group,
+        }
+    }
+
+    /// Number of shadow-map layers.
+    pub(crate) fn layer_count(&self) -> usize {
+        self.layers.len()
+    }
+
+    /// Replaces the views (same number of layers) after a light moved; the maps must then be
+    /// drawn again.
+    pub(crate) fn update_views(&self, queue: &wgpu::Queue, views: &[GpuShadowView]) {
+        assert_eq!(views.len(), self.layers.len(), "shadow layer count changed");
+        if views.is_empty() {
+            return;
+        }
+        queue.write_buffer(&self.views_buf, 0, bytemuck::cast_slice(views));
+        let view_size = std::mem::size_of::<GpuShadowView>();
+        let mut bytes = vec![0u8; self.stride as usize * views.len()];
+        for (i, v) in views.iter().enumerate() {
+            let o = i * self.stride as usize;
+            bytes[o..o + view_size].copy_from_slice(bytemuck::bytes_of(v));
+        }
+        queue.write_buffer(&self.view_buf, 0, &bytes);
     }
 
     /// Renders every shadow-map layer.
