@@ -38,6 +38,10 @@ pub struct Args {
     /// Turn the camera by 1° every frame (to measure frame times while the view changes)
     #[arg(long)]
     orbit: bool,
+    /// Always draw the full resolution (by default the view drops to 1/2, 1/3 or 1/4 of it
+    /// while the camera or the scene changes, when a full frame would take over 18 ms)
+    #[arg(long)]
+    full_res: bool,
     /// On close, print what was measured as one JSON object (adapter, view size, frames, times)
     #[arg(long)]
     json: bool,
@@ -61,6 +65,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         screenshot: a.screenshot,
         frames: a.frames,
         orbit: a.orbit,
+        adaptive: !a.full_res,
         save_to: a.save_to,
         title,
     };
@@ -73,20 +78,24 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "frames": r.frames,
             "mean_frame_s": r.mean_frame_s,
             "mean_raster_s": r.mean_raster_s,
+            "full_raster_s": r.full_raster_s,
+            "interactive_scale": r.interactive_scale,
             "fps": if r.mean_frame_s > 0.0 { 1.0 / r.mean_frame_s } else { 0.0 },
             "screenshot": r.screenshot.map(|p| p.display().to_string()),
         });
         println!("{v}");
     } else if a.frames > 0 {
         eprintln!(
-            "view: {}×{} on {}: {} frames, frame {:.1} ms ({:.1} fps), raster {:.1} ms",
+            "view: {}×{} on {}: {} frames, frame {:.1} ms ({:.1} fps), raster {:.1} ms (full view {:.1} ms, interactive 1/{})",
             r.view_width,
             r.view_height,
             r.adapter,
             r.frames,
             r.mean_frame_s * 1e3,
             if r.mean_frame_s > 0.0 { 1.0 / r.mean_frame_s } else { 0.0 },
-            r.mean_raster_s * 1e3
+            r.mean_raster_s * 1e3,
+            r.full_raster_s * 1e3,
+            r.interactive_scale
         );
         if let Some(p) = r.screenshot {
             eprintln!("screenshot: {}", p.display());

@@ -1,7 +1,8 @@
 //! Frame times of the raster engine: `cargo run --release -p illum-gpu --example frame_time --
 //! [scene.toml|demo-name] [width height] [frames] [ssao-samples [ssao-radius]]`. Prints the
 //! mean and best time of a frame (draw + GPU finish, no read-back), of a headless render (draw
-//! + read-back to the CPU) and of a frame without shadows.
+//! + read-back to the CPU), of a frame that keeps its shadow maps (the viewer's, while the
+//! camera moves) and of a frame without shadows.
 
 use std::time::Instant;
 
@@ -32,6 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut times = Vec::new();
     for _ in 0..frames {
         let t = Instant::now();
+        raster.invalidate_shadows();
         raster.draw();
         raster.wait()?;
         times.push(t.elapsed().as_secs_f64());
@@ -39,6 +41,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t = Instant::now();
     let _img = raster.render()?;
     let with_readback = t.elapsed().as_secs_f64();
+    // Frames as the viewer draws them while the camera moves: shadow maps kept.
+    let mut cached = Vec::new();
+    for _ in 0..frames.min(5) {
+        let t = Instant::now();
+        raster.draw();
+        raster.wait()?;
+        cached.push(t.elapsed().as_secs_f64());
+    }
+    let cached = cached.iter().sum::<f64>() / cached.len().max(1) as f64;
     // The same frames without the shadow passes (and lookups), to show their share.
     let mut frame = raster.frame;
     frame.flags &= !illum_gpu::raster::FLAG_SHADOWS;
@@ -54,7 +65,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
     let best = times.iter().cloned().fold(f64::INFINITY, f64::min);
     println!(
-        "{which}: {}×{} samples {} on {}: setup {:.1} ms; frame mean {:.2} ms (best {:.2} ms, {:.1} fps) over {frames}; with read-back {:.1} ms; without shadows {:.2} ms; {} triangles",
+        "{which}: {}×{} samples {} on {}: setup {:.1} ms; frame mean {:.2} ms (best {:.2} ms, {:.1} fps) over {frames}; with read-back {:.1} ms; shadow maps kept {:.2} ms; without shadows {:.2} ms; {} triangles",
         scene.render.width,
         scene.render.height,
         scene.render.samples,
@@ -64,6 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         best * 1e3,
         1.0 / mean,
         with_readback * 1e3,
+        cached * 1e3,
         no_shadow * 1e3,
         scene.triangle_count()
     );

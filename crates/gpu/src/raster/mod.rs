@@ -136,6 +136,38 @@ pub fn clip_from_world(f: &CameraFrame, near: f32) -> Mat4 {
     Mat4::from_cols(rows[0], rows[1], rows[2], rows[3]).transpose()
 }
 
+/// What the forward pipelines are specialised to: raster.wgsl's override constants. A scene
+/// without shadowed lights, SSAO or mirrors gets pipelines without that code (software
+/// rasterisers pay for untaken branches), and the convention is fixed per pipeline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Specialisation {
+    pub shadows: bool,
+    pub ssao: bool,
+    pub mirrors: bool,
+    pub convention: u32,
+}
+
+impl Specialisation {
+    pub fn of(scene: &Scene, data: &SceneData) -> Specialisation {
+        Specialisation {
+            shadows: data.lights.iter().any(|l| l.shadows != 0 && l.shadow_count > 0),
+            ssao: data.ssao.is_some(),
+            mirrors: scene.render.max_depth > 0 && scene.materials.iter().any(|m| m.mirror != Vec3::ZERO),
+            convention: convention_id(scene.render.convention),
+        }
+    }
+
+    fn constants(&self) -> [(&'static str, f64); 4] {
+        let b = |x: bool| if x { 1.0 } else { 0.0 };
+        [
+            ("SHADOWS_ON", b(self.shadows)),
+            ("SSAO_ON", b(self.ssao)),
+            ("MIRRORS_ON", b(self.mirrors)),
+            ("CONVENTION", self.convention as f64),
+        ]
+    }
+}
+
 /// The scene's data in GPU layout.
 pub struct SceneData {
     pub frame: GpuFrame,
@@ -387,6 +419,7 @@ pub struct Raster<'g> {
     lights_buf: wgpu::Buffer,
     n_lights: usize,
     ssao_params: Option<crate::ssao::GpuSsao>,
+    spec: Specialisation,
     /// The shadow maps depend on the lights and the geometry, not on the camera: they are
     /// drawn again only after a change (`update_scene`, `invalidate_shadows`).
     shadows_dirty: std::cell::Cell<bool>,
@@ -487,6 +520,9 @@ impl<'g> Raster<'g> {
             immediate_size: 0,
         });
         let module = module_from(device, "raster.wgsl", raster_source());
+        let spec = Specialisation::of(scene, &data);
+        let constants = spec.constants();
+        let specialised = || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
         let depth_stencil = Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
             depth_write_enabled: Some(true),
@@ -504,7 +540,7 @@ impl<'g> Raster<'g> {
             vertex: wgpu::VertexState {
                 module: &module,
                 entry_point: Some("vs_proxy"),
-                compilation_options: Default::default(),
+                compilation_options: specialised(),
                 buffers: &[],
             },
             primitive,
@@ -517,7 +553,7 @@ impl<'g> Raster<'g> {
                     4 => "fs_proxy_ms",
                     _ => "fs_proxy_per_sample",
                 }),
-                compilation_options: Default::default(),
+                compilation_options: specialised(),
                 targets: &targets,
             }),
             multiview_mask: None,
@@ -530,7 +566,7 @@ impl<'g> Raster<'g> {
             vertex: wgpu::VertexState {
                 module: &module,
                 entry_point: Some("vs_mesh"),
-                compilation_options: Default::default(),
+                compilation_options: specialised(),
                 buffers: &[Some(wgpu::VertexBufferLayout {
                     array_stride: std::mem::size_of::<GpuVertex>() as u64,
                     step_mode: wgpu::VertexStepMode::Vertex,
@@ -543,7 +579,7 @@ impl<'g> Raster<'g> {
             fragment: Some(wgpu::FragmentState {
                 module: &module,
                 entry_point: Some("fs_mesh"),
-                compilation_options: Default::default(),
+                compilation_options: specialised(),
                 targets: &targets,
             }),
             multiview_mask: None,
@@ -663,6 +699,7 @@ impl<'g> Raster<'g> {
             lights_buf: lights,
             n_lights: data.lights.len(),
             ssao_params: data.ssao,
+            spec,
             shadows_dirty: std::cell::Cell::new(true),
             frame: data.frame,
             shadows,
@@ -780,13 +817,14 @@ impl<'g> Raster<'g> {
     /// Takes the edited materials, lights, ambient light, convention, background and camera of
     /// `scene` (same objects, same image size) without rebuilding the pipelines. Returns false
     /// where the change needs a new `Raster` (a different number of lights or shadow-map
-    /// layers, or different SSAO parameters); nothing is changed then.
+    /// layers, different SSAO parameters or another `Specialisation`); nothing changes then.
     pub fn update_scene(&mut self, scene: &Scene) -> bool {
         let data = SceneData::new(scene);
         if data.lights.len() != self.n_lights
             || data.shadow_views.len() != self.shadows.layer_count()
             || data.ssao != self.ssao_params
             || data.prims.len() as u32 != self.n_prims
+            || Specialisation::of(scene, &data) != self.spec
             || (scene.render.width, scene.render.height) != (self.width, self.height)
         {
             return false;

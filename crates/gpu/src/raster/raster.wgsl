@@ -11,6 +11,31 @@
 //   ng, ns             geometric and shading normals of the front face (before turning)
 //   throughput         product of the mirror reflectances along the path so far
 
+// Pipeline-overridable constants: Raster::new specialises the forward pipelines to the scene.
+// Software rasterisers (lavapipe) run both sides of every branch under a lane mask, so code a
+// scene cannot reach (shadow lookups without shadowed lights, mirror rays without mirrors, the
+// other convention, SSAO reads without SSAO) would otherwise cost every fragment its full price.
+override SHADOWS_ON: bool = true;
+override SSAO_ON: bool = true;
+override MIRRORS_ON: bool = true;
+// CONV_PHYSICAL or CONV_LECTURE; CONV_ANY (any other value) reads frame.convention.
+override CONVENTION: u32 = 0xffffffffu;
+
+fn convention() -> u32 {
+    if CONVENTION == CONV_PHYSICAL || CONVENTION == CONV_LECTURE {
+        return CONVENTION;
+    }
+    return frame.convention;
+}
+
+// A(x) of a primary hit: the SSAO target, or 1 without SSAO.
+fn first_ao(px: vec2<f32>) -> f32 {
+    if SSAO_ON {
+        return primary_ao(px);
+    }
+    return 1.0;
+}
+
 // The CPU camera's ray (CameraFrame::direction) through image point `px` (pixel units, centres
 // at i + 0.5), in the same order of operations.
 fn camera_dir(px: vec2<f32>) -> vec3<f32> {
@@ -43,8 +68,9 @@ fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMat
     if front {
         out = m.emission;
     }
+    let conv = convention();
     if (frame.flags & FLAG_AMBIENT) != 0u && any(frame.e_a != vec3<f32>(0.0)) && any(m.ambient != vec3<f32>(0.0)) {
-        out += ambient_term(m, frame.convention, frame.e_a, frame.c_a, a);
+        out += ambient_term(m, conv, frame.e_a, frame.c_a, a);
     }
     for (var i = 0u; i < frame.n_lights; i++) {
         let light = lights[i];
@@ -56,11 +82,11 @@ fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMat
         var s = 0.0;
         if lit {
             s = 1.0;
-            if light.shadows != 0u && (frame.flags & FLAG_SHADOWS) != 0u {
+            if SHADOWS_ON && light.shadows != 0u && (frame.flags & FLAG_SHADOWS) != 0u {
                 s = shadow_visibility(light, p, ng, ls.l);
             }
         }
-        let t = light_terms(m, frame.convention, n, v, ls.l, ls.e, light.color, s);
+        let t = light_terms(m, conv, n, v, ls.l, ls.e, light.color, s);
         if (frame.flags & FLAG_AMBIENT) != 0u {
             out += t.ambient;
         }
@@ -94,7 +120,7 @@ fn shade(p_in: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir
             ns = -ns;
         }
         out += throughput * shade_local(p, ng, ns, front, m, v, select(1.0, a, depth == 0u));
-        if all(m.mirror == vec3<f32>(0.0)) || depth >= frame.max_depth {
+        if !MIRRORS_ON || all(m.mirror == vec3<f32>(0.0)) || depth >= frame.max_depth {
             break;
         }
         let r = reflect(v, ns);
@@ -143,7 +169,7 @@ fn shade_prim(prim: u32, px: vec2<f32>) -> ShadedOut {
         discard;
     }
     var out: ShadedOut;
-    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir, primary_ao(px)), 1.0);
+    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir, first_ao(px)), 1.0);
     out.depth = depth_of(h.p);
     return out;
 }
@@ -194,7 +220,7 @@ fn fs_proxy_ms(in: ProxyOut) -> ShadedMsOut {
         h = intersect_prim(pr, frame.origin, dir, 0.0, T_INF);
     }
     var out: ShadedMsOut;
-    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir, primary_ao(in.pos.xy)), 1.0);
+    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir, first_ao(in.pos.xy)), 1.0);
     out.depth = depth_of(h.p);
     out.mask = mask;
     return out;
@@ -245,7 +271,7 @@ fn mesh_normal(in: MeshOut) -> vec3<f32> {
 @fragment
 fn fs_mesh(in: MeshOut) -> @location(0) vec4<f32> {
     let dir = camera_dir(in.pos.xy);
-    return vec4<f32>(shade(in.p, in.ng, mesh_normal(in), in.material, dir, primary_ao(in.pos.xy)), 1.0);
+    return vec4<f32>(shade(in.p, in.ng, mesh_normal(in), in.material, dir, first_ao(in.pos.xy)), 1.0);
 }
 
 // ---- G-buffer for SSAO: depth and the shading normal turned to the viewer, one sample --------

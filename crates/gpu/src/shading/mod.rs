@@ -20,6 +20,8 @@ crate::gpu_consts! { wgsl_consts;
     PI: f32 = std::f32::consts::PI;
     /// 1/π
     FRAC_1_PI: f32 = std::f32::consts::FRAC_1_PI;
+    /// log2(e)
+    LOG2_E: f32 = std::f32::consts::LOG2_E;
     MODEL_LAMBERT: u32 = 0;
     MODEL_PHONG: u32 = 1;
     MODEL_BLINN_PHONG: u32 = 2;

@@ -23,19 +23,14 @@
 // exact in f32 by Sterbenz's lemma) is summed to s¹¹: for x ∈ [0.7, 1.43], |s| < 0.18 and the
 // truncation error is < 1e-10 relative.
 fn powf(x: f32, y: f32) -> f32 {
-    if y == 0.0 {
-        return 1.0;
-    }
-    if !(x > 0.0) {
-        return 0.0;
-    }
-    if x > 0.7 && x < 1.43 {
-        let s = (x - 1.0) / (x + 1.0);
-        let s2 = s * s;
-        let ln_x = 2.0 * s * (1.0 + s2 * (1.0 / 3.0 + s2 * (0.2 + s2 * (1.0 / 7.0 + s2 * (1.0 / 9.0 + s2 / 11.0)))));
-        return exp(y * ln_x);
-    }
-    return pow(x, y);
+    // Branch-free (software rasterisers run both sides of a branch): both logarithms, one exp2.
+    let s = (x - 1.0) / (x + 1.0);
+    let s2 = s * s;
+    let ln_near = 2.0 * s * (1.0 + s2 * (1.0 / 3.0 + s2 * (0.2 + s2 * (1.0 / 7.0 + s2 * (1.0 / 9.0 + s2 / 11.0)))));
+    let near = x > 0.7 && x < 1.43;
+    // pow(x, y) = exp2(y·log2 x); near 1, exp(y·ln x) = exp2(y·ln x·log2 e).
+    let r = exp2(select(y * log2(x), y * ln_near * LOG2_E, near));
+    return select(select(r, 0.0, !(x > 0.0)), 1.0, y == 0.0);
 }
 
 // f_d = ρd/π (1/sr).
@@ -147,29 +142,35 @@ struct Terms {
     specular: vec3<f32>,
 }
 
-// The physical specular BRDF f_s without ρs (1/sr).
+// The cosine each model raises to the power n: clamp(V·R, 0, 1) (Phong) or clamp(N·H, 0, 1)
+// (Blinn-Phong); ok = false where the lobe is 0 (Lambert; Blinn-Phong with V + L = 0). Both
+// cosines are computed and one powf serves the model at hand: the same values as phong_lobe and
+// blinn_phong_lobe, without a branch per model.
+struct LobeCos {
+    c: f32,
+    ok: bool,
+}
+
+fn lobe_cos(model: u32, n: vec3<f32>, l: vec3<f32>, v: vec3<f32>) -> LobeCos {
+    let is_phong = model == MODEL_PHONG;
+    let h = v + l;
+    let len = length(h);
+    let c_phong = clamp(dot(v, reflect(l, n)), 0.0, 1.0);
+    let c_blinn = clamp(dot(n, h) / len, 0.0, 1.0);
+    return LobeCos(select(c_blinn, c_phong, is_phong), is_phong || (model == MODEL_BLINN_PHONG && len > 1e-12));
+}
+
+// The physical specular BRDF f_s without ρs (1/sr): phong_f or blinn_phong_f, 0 for Lambert.
 fn specular_f(model: u32, n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, shininess: f32) -> f32 {
-    if model == MODEL_PHONG {
-        return phong_f(n, l, v, shininess);
-    }
-    if model == MODEL_BLINN_PHONG {
-        return blinn_phong_f(n, l, v, shininess);
-    }
-    return 0.0;
+    let lc = lobe_cos(model, n, l, v);
+    let norm = select(blinn_phong_norm(shininess), (shininess + 2.0) / (2.0 * PI), model == MODEL_PHONG);
+    return select(0.0, norm * powf(lc.c, shininess), lc.ok);
 }
 
 // The lecture's unnormalised lobe spec_i (dimensionless), 0 where N·L ≤ 0.
 fn specular_lobe(model: u32, n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, shininess: f32) -> f32 {
-    if dot(n, l) <= 0.0 {
-        return 0.0;
-    }
-    if model == MODEL_PHONG {
-        return phong_lobe(n, l, v, shininess);
-    }
-    if model == MODEL_BLINN_PHONG {
-        return blinn_phong_lobe(n, l, v, shininess);
-    }
-    return 0.0;
+    let lc = lobe_cos(model, n, l, v);
+    return select(0.0, powf(lc.c, shininess), lc.ok && dot(n, l) > 0.0);
 }
 
 // What light i adds: physical  S·C_light·E·max(N·L, 0)·[ρd/π + ρs·f_s];

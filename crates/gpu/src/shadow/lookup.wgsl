@@ -1,11 +1,11 @@
-// Shadow-map lookup: S_i for a shading point, with normal-offset bias and 3×3 PCF.
+// Shadow-map lookup: S_i for a shading point, with normal-offset bias and PCF (a 3×3-texel tent).
 //
 // Symbol table:
 //   p, ng        shading point and its geometric normal (turned to the viewer)
 //   l            unit vector towards the light
 //   footprint    world size of one shadow texel at p (scene units)
 //   ref_depth    p's depth in the light's view (reverse Z: larger is nearer the light)
-//   S            fraction of the 3×3 PCF taps (each a 2×2 bilinear comparison) that see p
+//   S            the tent-weighted fraction of the 3×3 texels around p whose depth sees p
 
 @group(1) @binding(0) var shadow_maps: texture_depth_2d_array;
 @group(1) @binding(1) var shadow_sampler: sampler_comparison;
@@ -53,12 +53,12 @@ fn shadow_visibility(light: GpuLight, p: vec3<f32>, ng: vec3<f32>, l: vec3<f32>)
     let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
     // SHADOW_DEPTH_BIAS (relative) covers the f32 rounding of the two depth computations.
     let ref_depth = max(ndc.z, 0.0) * (1.0 + SHADOW_DEPTH_BIAS);
-    var sum = 0.0;
-    for (var dy = -1; dy <= 1; dy++) {
-        for (var dx = -1; dx <= 1; dx++) {
-            let off = vec2<f32>(f32(dx), f32(dy)) / view.size;
-            sum += textureSampleCompareLevel(shadow_maps, shadow_sampler, uv + off, i32(layer), ref_depth);
-        }
-    }
-    return sum / 9.0;
+    // Four bilinear comparisons half a texel off the centre: a 3×3-texel tent filter, weights
+    // (1, 2, 1) ⊗ (1, 2, 1) / 16, from 16 depth comparisons.
+    let h = 0.5 / view.size;
+    var sum = textureSampleCompareLevel(shadow_maps, shadow_sampler, uv + vec2<f32>(-h, -h), i32(layer), ref_depth);
+    sum += textureSampleCompareLevel(shadow_maps, shadow_sampler, uv + vec2<f32>(h, -h), i32(layer), ref_depth);
+    sum += textureSampleCompareLevel(shadow_maps, shadow_sampler, uv + vec2<f32>(-h, h), i32(layer), ref_depth);
+    sum += textureSampleCompareLevel(shadow_maps, shadow_sampler, uv + vec2<f32>(h, h), i32(layer), ref_depth);
+    return 0.25 * sum;
 }

@@ -10,7 +10,7 @@
 //! Biases: the receiver is moved along its geometric normal, towards the light, by
 //! `SHADOW_NORMAL_OFFSET` texel footprints (a texel's world size at its distance): that clears
 //! the depth the map holds for the receiver's own surface over the whole texel at slopes up to
-//! ~63° (tan 63° ≈ 2), and a bit more with PCF's 3×3 taps, while moving contact shadows by
+//! ~63° (tan 63° ≈ 2), and a bit more with the PCF taps, while moving contact shadows by
 //! less than two texels. `SHADOW_DEPTH_BIAS` (relative, 1e-5) only absorbs the f32 rounding of
 //! the two depth computations (map and lookup). The demos show neither acne nor peter-panning
 //! at `SHADOW_RES`.

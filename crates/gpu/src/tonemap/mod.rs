@@ -1,9 +1,9 @@
 //! Tone mapping on the GPU (tonemap.wgsl beside this file): the raster engine's HDR target to
 //! the 8-bit sRGB bytes `illum_core::tonemap::to_srgb8` gives, for the viewer's display.
 //!
-//! The output texture is `Rgba8Unorm` holding the encoded bytes; its `Rgba8UnormSrgb` view
-//! (`display_view`) decodes them when sampled, so a UI that samples it and writes to an sRGB
-//! framebuffer shows the very bytes a PNG render would hold.
+//! The output texture is `Rgba8Unorm` holding the encoded bytes: a UI that works in gamma
+//! space (egui) shows them as they are; its `Rgba8UnormSrgb` view (`display_view`) decodes
+//! them when sampled, for a renderer that works in linear space.
 
 use illum_core::tonemap::Tonemap;
 use wgpu::util::DeviceExt;

@@ -8,6 +8,7 @@
 //! zooms. Keys (over the image): arrows orbit, Shift+arrows pan, W/S or +/− zoom, R resets
 //! the camera, F12 takes a screenshot.
 
+mod blit;
 mod camera;
 mod panel;
 
@@ -41,6 +42,9 @@ pub struct ViewOptions {
     pub frames: u32,
     /// Turn the camera a little every frame (to measure frame times while the view changes).
     pub orbit: bool,
+    /// Draw a smaller image while the view changes when the full one is slower than
+    /// `FRAME_BUDGET_S` (the full image follows once the changes settle).
+    pub adaptive: bool,
     /// Where "save" writes the edited scene.
     pub save_to: PathBuf,
     /// A short name for the title bar.
@@ -58,6 +62,10 @@ pub struct ViewReport {
     pub mean_frame_s: f64,
     /// Mean time of the raster engine's frame (draw + tone mapping, until the GPU is done), s.
     pub mean_raster_s: f64,
+    /// The last raster time of the full view, s.
+    pub full_raster_s: f64,
+    /// Scale divisor of the interactive view (1 = it is the full view).
+    pub interactive_scale: u32,
     pub screenshot: Option<PathBuf>,
 }
 
@@ -66,12 +74,23 @@ pub fn run(scene: Scene, opts: ViewOptions) -> Result<ViewReport, String> {
     let (w, h) = opts.size.unwrap_or((scene.render.width, scene.render.height));
     let mut native = eframe::NativeOptions::default();
     native.renderer = eframe::Renderer::Wgpu;
+    // Dithering would add ±1 to the bytes of the image, which are the PNG's.
+    native.dithering = false;
     native.viewport = egui::ViewportBuilder::default()
         .with_inner_size([w as f32 + PANEL_WIDTH, h as f32])
         .with_title(format!("illum view — {}", opts.title));
     let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
     setup.device_descriptor = Arc::new(Gpu::device_descriptor);
     native.wgpu_options.wgpu_setup = egui_wgpu::WgpuSetup::CreateNew(setup);
+    if let Ok(m) = std::env::var("ILLUM_PRESENT") {
+        native.wgpu_options.surface.present_mode = match m.as_str() {
+            "immediate" => wgpu::PresentMode::Immediate,
+            "mailbox" => wgpu::PresentMode::Mailbox,
+            "novsync" => wgpu::PresentMode::AutoNoVsync,
+            _ => wgpu::PresentMode::AutoVsync,
+        };
+        native.wgpu_options.surface.desired_maximum_frame_latency = Some(1);
+    }
     let report = Arc::new(Mutex::new(None::<Result<ViewReport, String>>));
     let out = report.clone();
     eframe::run_native(
@@ -96,6 +115,25 @@ struct TraceJob {
     exposure: f32,
     tonemap: illum_core::tonemap::Tonemap,
 }
+
+/// One raster engine with its tone mapper and the egui texture showing it.
+struct View {
+    raster: Raster<'static>,
+    tone: Tonemapper,
+    blit: blit::BlitTarget,
+    size: (u32, u32),
+    samples: u32,
+    /// Changes not yet applied to this view.
+    pending: Changes,
+    /// Its last raster time, s.
+    time: f64,
+}
+
+/// The raster time above which the view drops its resolution while it changes (s): with the
+/// window's own drawing this keeps ≥ 30 frames per second.
+pub const FRAME_BUDGET_S: f64 = 0.018;
+/// Time without changes after which the full view is drawn again (s).
+pub const SETTLE_S: f64 = 0.15;
 
 /// The finished CPU render, shown in the second panel.
 struct TraceResult {
@@ -125,12 +163,19 @@ impl Changes {
 
 pub(crate) struct App {
     gpu: &'static Gpu,
-    render_state: egui_wgpu::RenderState,
+    blit: blit::BlitPipeline,
     pub(crate) scene: Scene,
     pub(crate) initial_camera: Camera,
-    raster: Option<Raster<'static>>,
-    tone: Option<Tonemapper>,
-    texture: Option<egui::TextureId>,
+    /// The view at full size and the scene's samples, and the smaller one drawn while the
+    /// camera or the scene changes (adaptive resolution).
+    full: Option<View>,
+    fast: Option<View>,
+    /// Which of the two the window shows now.
+    showing_fast: bool,
+    /// Scale of the interactive view (1, 1/2, 1/3 or 1/4 per axis).
+    pub(crate) fast_scale: u32,
+    pub(crate) adaptive: bool,
+    last_change: Instant,
     pub(crate) view_size: (u32, u32),
     fixed_size: bool,
     pub(crate) samples: u32,
@@ -140,6 +185,7 @@ pub(crate) struct App {
     pub(crate) ssao_samples: u32,
     pub(crate) changes: Changes,
     raster_times: Vec<f64>,
+    pub(crate) full_time: f64,
     frame_times: Vec<f64>,
     last_frame: Option<Instant>,
     frames: u64,
@@ -170,12 +216,15 @@ impl App {
         let ssao_samples = if scene.ambient.occlusion_samples > 0 { scene.ambient.occlusion_samples } else { 16 };
         App {
             gpu,
-            render_state: rs.clone(),
+            blit: blit::BlitPipeline::new(&rs.device, rs.target_format),
             initial_camera: scene.camera.clone(),
             scene,
-            raster: None,
-            tone: None,
-            texture: None,
+            full: None,
+            fast: None,
+            showing_fast: false,
+            fast_scale: 1,
+            adaptive: opts.adaptive,
+            last_change: Instant::now(),
             view_size,
             fixed_size: opts.size.is_some(),
             samples,
@@ -183,6 +232,7 @@ impl App {
             ssao_samples,
             changes: Changes { rebuild: true, ..Default::default() },
             raster_times: Vec::new(),
+            full_time: 0.0,
             frame_times: Vec::new(),
             last_frame: None,
             frames: 0,
@@ -208,85 +258,151 @@ impl App {
         &self.gpu.msaa_counts
     }
 
-    /// The scene as the raster engine draws it: the view's size and samples.
-    fn render_scene(&self) -> Scene {
+    /// The scene as the raster engine draws it at `size` with `samples`.
+    fn render_scene(&self, size: (u32, u32), samples: u32) -> Scene {
         let mut s = self.scene.clone();
-        s.render.width = self.view_size.0;
-        s.render.height = self.view_size.1;
-        s.render.samples = self.samples;
+        s.render.width = size.0;
+        s.render.height = size.1;
+        s.render.samples = samples;
         s
     }
 
-    /// A new raster engine and tone mapper (size, samples or SSAO changed, or the first frame).
-    fn rebuild(&mut self) {
-        let scene = self.render_scene();
-        match Raster::new(self.gpu, &scene) {
-            Ok(mut r) => {
-                let mut f = r.frame;
-                f.flags = (f.flags & !FLAGS_ALL) | self.terms;
-                r.update_frame(f);
-                let tone = Tonemapper::new(&self.gpu.device, r.hdr_texture());
-                let view = tone.display_view();
-                let mut renderer = self.render_state.renderer.write();
-                let id = match self.texture {
-                    Some(id) => {
-                        renderer.update_egui_texture_from_wgpu_texture(
-                            &self.gpu.device,
-                            &view,
-                            wgpu::FilterMode::Linear,
-                            id,
-                        );
-                        id
-                    }
-                    None => renderer.register_native_texture(&self.gpu.device, &view, wgpu::FilterMode::Linear),
-                };
-                self.texture = Some(id);
-                self.raster = Some(r);
-                self.tone = Some(tone);
+    /// A raster engine, tone mapper and blit target at `size`.
+    fn build_view(&self, size: (u32, u32), samples: u32) -> Result<View, String> {
+        let scene = self.render_scene(size, samples);
+        let mut raster = Raster::new(self.gpu, &scene).map_err(|e| e.to_string())?;
+        let mut f = raster.frame;
+        f.flags = (f.flags & !FLAGS_ALL) | self.terms;
+        raster.update_frame(f);
+        let tone = Tonemapper::new(&self.gpu.device, raster.hdr_texture());
+        let blit = self.blit.target(&self.gpu.device, &tone.output);
+        Ok(View { raster, tone, blit, size, samples, pending: Changes::default(), time: 0.0 })
+    }
+
+    /// Brings `which` view up to date with the scene and draws it; its raster time in s.
+    fn draw_view(&mut self, fast: bool) -> Result<f64, String> {
+        let (size, samples) = if fast {
+            let k = self.fast_scale.max(1);
+            (((self.view_size.0 / k).max(16), (self.view_size.1 / k).max(16)), 1)
+        } else {
+            (self.view_size, self.samples)
+        };
+        let slot = if fast { &mut self.fast } else { &mut self.full };
+        let stale = match slot {
+            Some(v) => v.pending.rebuild || v.size != size || v.samples != samples,
+            None => true,
+        };
+        if stale {
+            *slot = None;
+            let v = self.build_view(size, samples)?;
+            if fast {
+                self.fast = Some(v);
+            } else {
+                self.full = Some(v);
+            }
+        }
+        let scene = if self.full.iter().chain(self.fast.iter()).any(|v| v.pending.scene) {
+            Some(self.render_scene(size, samples))
+        } else {
+            None
+        };
+        let (terms, camera, exposure, tonemap) =
+            (self.terms, self.scene.camera.clone(), self.scene.render.exposure, self.scene.render.tonemap);
+        let v = if fast { self.fast.as_mut() } else { self.full.as_mut() }.ok_or("no view")?;
+        if v.pending.scene {
+            if !v.raster.update_scene(scene.as_ref().ok_or("no scene")?) {
+                // Another number of lights or shadow layers, or another specialisation.
+                let nv = self.build_view(size, samples)?;
+                if fast {
+                    self.fast = Some(nv);
+                } else {
+                    self.full = Some(nv);
+                }
+            }
+        } else if v.pending.camera {
+            v.raster.set_camera(&camera);
+        }
+        let gpu = self.gpu;
+        let v = if fast { self.fast.as_mut() } else { self.full.as_mut() }.ok_or("no view")?;
+        v.pending = Changes::default();
+        let mut f = v.raster.frame;
+        f.flags = (f.flags & !FLAGS_ALL) | terms;
+        if f.flags != v.raster.frame.flags {
+            v.raster.update_frame(f);
+        }
+        let t0 = Instant::now();
+        v.tone.set(&gpu.queue, exposure, tonemap);
+        v.raster.draw();
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        v.tone.record(&mut enc);
+        gpu.queue.submit([enc.finish()]);
+        v.raster.wait().map_err(|e| e.to_string())?;
+        v.time = t0.elapsed().as_secs_f64();
+        Ok(v.time)
+    }
+
+    /// Applies this frame's changes and draws: while the view changes, the interactive view
+    /// (when the full one takes longer than `FRAME_BUDGET_S`), else the full one.
+    fn update_raster(&mut self, ctx: &egui::Context) {
+        let c = std::mem::take(&mut self.changes);
+        for v in [self.full.as_mut(), self.fast.as_mut()].into_iter().flatten() {
+            v.pending.camera |= c.camera;
+            v.pending.scene |= c.scene;
+            v.pending.rebuild |= c.rebuild;
+            v.pending.redraw |= c.redraw;
+        }
+        let now = Instant::now();
+        let changed = c.any();
+        if changed {
+            self.last_change = now;
+        }
+        let full_needed = self.full.as_ref().is_none_or(|v| v.pending.any());
+        let fast_ok = self.adaptive && self.full_time > FRAME_BUDGET_S;
+        let settled = now.duration_since(self.last_change).as_secs_f64() > SETTLE_S;
+        let draw_fast = fast_ok && changed && self.full.is_some();
+        let result = if draw_fast {
+            // Fragments scale with the area: the largest level whose estimate fits the budget.
+            let level = (1..=4u32)
+                .find(|k| self.full_time / (*k * *k) as f64 <= FRAME_BUDGET_S)
+                .unwrap_or(4);
+            if level != self.fast_scale {
+                self.fast_scale = level;
+            }
+            self.showing_fast = true;
+            self.draw_view(true)
+        } else if full_needed && (settled || !fast_ok || self.full.is_none()) || (self.showing_fast && settled) {
+            self.showing_fast = false;
+            let r = self.draw_view(false);
+            if let Ok(t) = r {
+                self.full_time = t;
+            }
+            r
+        } else {
+            if self.showing_fast || full_needed {
+                // Draw the full view once the changes have settled.
+                ctx.request_repaint_after(std::time::Duration::from_secs_f64(SETTLE_S));
+            }
+            return;
+        };
+        match result {
+            Ok(t) => {
+                push_window(&mut self.raster_times, t);
                 self.error = None;
             }
-            Err(e) => {
-                self.raster = None;
-                self.error = Some(e.to_string());
-            }
+            Err(e) => self.error = Some(e),
         }
     }
 
-    /// Applies this frame's changes and draws the raster image if anything changed.
-    fn update_raster(&mut self) {
-        let c = std::mem::take(&mut self.changes);
-        if !c.any() && self.raster.is_some() {
-            return;
+    fn shown(&self) -> Option<&View> {
+        if self.showing_fast {
+            self.fast.as_ref().or(self.full.as_ref())
+        } else {
+            self.full.as_ref()
         }
-        if c.rebuild || self.raster.is_none() {
-            self.rebuild();
-        } else if c.scene {
-            let scene = self.render_scene();
-            let ok = self.raster.as_mut().is_some_and(|r| r.update_scene(&scene));
-            if !ok {
-                self.rebuild();
-            }
-        } else if c.camera {
-            if let Some(r) = self.raster.as_mut() {
-                r.set_camera(&self.scene.camera);
-            }
-        }
-        let (Some(r), Some(tone)) = (self.raster.as_mut(), self.tone.as_ref()) else { return };
-        let mut f = r.frame;
-        f.flags = (f.flags & !FLAGS_ALL) | self.terms;
-        if f.flags != r.frame.flags {
-            r.update_frame(f);
-        }
-        let t0 = Instant::now();
-        tone.set(&self.gpu.queue, self.scene.render.exposure, self.scene.render.tonemap);
-        r.draw();
-        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
-        tone.record(&mut enc);
-        self.gpu.queue.submit([enc.finish()]);
-        if let Err(e) = r.wait() {
-            self.error = Some(e.to_string());
-        }
-        push_window(&mut self.raster_times, t0.elapsed().as_secs_f64());
+    }
+
+    pub(crate) fn shown_size(&self) -> Option<(u32, u32)> {
+        self.shown().map(|v| v.size)
     }
 
     pub(crate) fn timing(&self) -> (f64, f64) {
@@ -408,6 +524,8 @@ impl App {
                 frames: self.frames,
                 mean_frame_s: f,
                 mean_raster_s: r,
+                full_raster_s: self.full_time,
+                interactive_scale: if self.adaptive && self.full_time > FRAME_BUDGET_S { self.fast_scale } else { 1 },
                 screenshot: other.and_then(|s| s.ok()),
             }),
         };
@@ -512,7 +630,7 @@ impl eframe::App for App {
         self.frames += 1;
         self.poll_trace(&ctx);
 
-        egui::Panel::left("controls").resizable(true).default_size(PANEL_WIDTH).show(ui, |ui| {
+        egui::Panel::left("controls").resizable(false).exact_size(PANEL_WIDTH).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| panel::controls(self, ui));
         });
 
@@ -554,14 +672,14 @@ impl eframe::App for App {
                 camera::orbit(&mut self.scene.camera, 1f32.to_radians(), 0.0);
                 self.changes.camera = true;
             }
-            self.update_raster();
-            if let (Some(id), None) = (self.texture, &self.error) {
-                // The view at its pixel size, centred (scaled down to fit if the window is smaller).
+            self.update_raster(&ctx);
+            if let (Some(v), None) = (self.shown(), &self.error) {
+                // The view at its pixel size, centred (scaled to fit if the window is smaller).
                 let size = egui::vec2(self.view_size.0 as f32, self.view_size.1 as f32) / ppp;
                 let scale = (rect.width() / size.x).min(rect.height() / size.y).min(1.0);
                 let shown = egui::Rect::from_center_size(rect.center(), size * scale);
-                let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
-                ui.painter().image(id, shown, uv, egui::Color32::WHITE);
+                let shown = egui::Rect::from_min_size((shown.min * ppp).round() / ppp, shown.size());
+                ui.painter().add(self.blit.callback(&self.gpu.queue, &v.blit, shown, ppp));
             }
             if let Some(e) = &self.error {
                 ui.painter().text(
@@ -614,6 +732,8 @@ impl eframe::App for App {
                     frames: self.frames,
                     mean_frame_s: f,
                     mean_raster_s: r,
+                    full_raster_s: self.full_time,
+                    interactive_scale: self.fast_scale,
                     screenshot: None,
                 }));
             }

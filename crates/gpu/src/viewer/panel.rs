@@ -77,6 +77,12 @@ pub(crate) fn controls(app: &mut App, ui: &mut egui::Ui) {
         if frame > 0.0 { 1.0 / frame } else { 0.0 }
     ));
     ui.small(app.adapter_name().to_string());
+    if ui.checkbox(&mut app.adaptive, "adaptive resolution while moving").changed() {
+        app.changes.redraw = true;
+    }
+    if let Some((w, h)) = app.shown_size() {
+        ui.small(format!("showing {w}×{h}; the full view takes {:.0} ms", app.full_time * 1e3));
+    }
     if !app.status.is_empty() {
         ui.colored_label(egui::Color32::LIGHT_BLUE, &app.status);
     }
