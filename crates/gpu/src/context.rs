@@ -82,8 +82,7 @@ impl Gpu {
     pub fn from_parts(adapter: &wgpu::Adapter, device: wgpu::Device, queue: wgpu::Queue) -> Gpu {
         let info = adapter.get_info();
         let adapter_name = format!("{} ({:?})", info.name, info.backend);
-        let has_format_features =
-            device.features().contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES);
+        let has_format_features = device.features().contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES);
         let flags = adapter.get_texture_format_features(crate::raster::HDR_FORMAT).flags;
         let msaa_counts = [1u32, 2, 4, 8, 16]
             .into_iter()

@@ -362,9 +362,7 @@ impl App {
         let draw_fast = fast_ok && changed && self.full.is_some();
         let result = if draw_fast {
             // Fragments scale with the area: the largest level whose estimate fits the budget.
-            let level = (1..=4u32)
-                .find(|k| self.full_time / (*k * *k) as f64 <= FRAME_BUDGET_S)
-                .unwrap_or(4);
+            let level = (1..=4u32).find(|k| self.full_time / (*k * *k) as f64 <= FRAME_BUDGET_S).unwrap_or(4);
             if level != self.fast_scale {
                 self.fast_scale = level;
             }
@@ -660,7 +658,8 @@ impl eframe::App for App {
             let rect = ui.available_rect_before_wrap();
             let ppp = ctx.pixels_per_point();
             if !self.fixed_size {
-                let want = (((rect.width() * ppp).round() as u32).max(16), ((rect.height() * ppp).round() as u32).max(16));
+                let want =
+                    (((rect.width() * ppp).round() as u32).max(16), ((rect.height() * ppp).round() as u32).max(16));
                 if want != self.view_size {
                     self.view_size = want;
                     self.changes.rebuild = true;

@@ -11,7 +11,14 @@ use super::App;
 use crate::raster::{FLAG_AMBIENT, FLAG_DIFFUSE, FLAG_SHADOWS, FLAG_SPECULAR};
 
 /// Three drag values (and, for colours, a picker); true when changed.
-fn vec3_edit(ui: &mut egui::Ui, label: &str, v: &mut Vec3, speed: f64, range: Option<(f32, f32)>, colour: bool) -> bool {
+fn vec3_edit(
+    ui: &mut egui::Ui,
+    label: &str,
+    v: &mut Vec3,
+    speed: f64,
+    range: Option<(f32, f32)>,
+    colour: bool,
+) -> bool {
     let mut changed = false;
     ui.horizontal(|ui| {
         ui.label(label);
@@ -44,9 +51,7 @@ fn scalar(ui: &mut egui::Ui, label: &str, x: &mut f32, speed: f64, lo: f32, hi: 
 
 fn degrees(ui: &mut egui::Ui, label: &str, rad: &mut f32, lo: f32, hi: f32) -> bool {
     let mut d = rad.to_degrees();
-    let changed = ui
-        .add(egui::Slider::new(&mut d, lo..=hi).text(label).suffix("°").max_decimals(2))
-        .changed();
+    let changed = ui.add(egui::Slider::new(&mut d, lo..=hi).text(label).suffix("°").max_decimals(2)).changed();
     if changed {
         *rad = d.to_radians();
     }
@@ -91,9 +96,12 @@ pub(crate) fn controls(app: &mut App, ui: &mut egui::Ui) {
     // ---- the terms ---------------------------------------------------------------------
     ui.strong("Terms: ambient + diffuse + specular = Phong reflection");
     ui.horizontal_wrapped(|ui| {
-        for (flag, name) in
-            [(FLAG_AMBIENT, "ambient"), (FLAG_DIFFUSE, "diffuse"), (FLAG_SPECULAR, "specular"), (FLAG_SHADOWS, "shadows")]
-        {
+        for (flag, name) in [
+            (FLAG_AMBIENT, "ambient"),
+            (FLAG_DIFFUSE, "diffuse"),
+            (FLAG_SPECULAR, "specular"),
+            (FLAG_SHADOWS, "shadows"),
+        ] {
             let mut on = app.terms & flag != 0;
             if ui.checkbox(&mut on, name).changed() {
                 app.terms ^= flag;
@@ -355,6 +363,9 @@ fn convert_light(k: &LightKind, to: &str) -> LightKind {
             power,
             falloff: Falloff::Smooth { inner: 24f32.to_radians() },
         },
-        _ => LightKind::Directional { direction: dir, irradiance: power / (4.0 * PI * position.length_squared().max(1.0)) },
+        _ => LightKind::Directional {
+            direction: dir,
+            irradiance: power / (4.0 * PI * position.length_squared().max(1.0)),
+        },
     }
 }
