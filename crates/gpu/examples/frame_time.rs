@@ -1,7 +1,7 @@
 //! Frame times of the raster engine: `cargo run --release -p illum-gpu --example frame_time --
 //! [scene.toml|demo-name] [width height] [frames] [ssao-samples [ssao-radius]]`. Prints the
 //! mean and best time of a frame (draw + GPU finish, no read-back), of a headless render (draw
-//! + read-back to the CPU), of a frame that keeps its shadow maps (the viewer's, while the
+//! and read-back to the CPU), of a frame that keeps its shadow maps (the viewer's, while the
 //! camera moves) and of a frame without shadows.
 
 use std::time::Instant;

@@ -25,6 +25,8 @@ use wgpu::util::DeviceExt;
 use crate::context::{Gpu, GpuError};
 use crate::shading::{convention_id, GpuLight, GpuMaterial};
 
+mod mirror;
+
 pub const RASTER_WGSL: &str = include_str!("raster.wgsl");
 pub const SCENE_WGSL: &str = include_str!("scene.wgsl");
 pub const RESOLVE_WGSL: &str = include_str!("resolve.wgsl");
@@ -46,6 +48,10 @@ crate::gpu_consts! { wgsl_consts;
     FLAG_SHADOWS: u32 = 8;
     /// set where the scene asks for ambient occlusion (SSAO passes run, A(x) is read)
     FLAG_SSAO: u32 = 16;
+    /// the frame of a planar mirror's reflected camera (A = 1, mirrors by ray casting)
+    FLAG_REFLECTED: u32 = 32;
+    /// GpuPrimitive.reflection of a primitive without a reflection pass
+    NO_REFLECTION: u32 = 0xffffffff;
     /// every term and shadows (SSAO is added where the scene has it)
     FLAGS_ALL: u32 = 15;
 }
@@ -55,6 +61,9 @@ crate::gpu_struct! {
     pub struct GpuFrame {
         /// clip_from_world: reverse-Z, infinite far plane, pixel centres as camera.rs
         pub clip_from_world: [[f32; 4]; 4],
+        /// A reflected camera's clip plane (n, w): only points with n·p + w > 0 are seen;
+        /// zero for the camera itself
+        pub clip: [f32; 4],
         /// eye position (scene units)
         pub origin: [f32; 3],
         /// tan(fov/2)
@@ -101,6 +110,11 @@ crate::gpu_struct! {
         pub c: [f32; 3],
         /// +1, or −1 where the object's normal is flipped
         pub sign: f32,
+        /// layer of its reflected-camera image (a planar mirror), or NO_REFLECTION
+        pub reflection: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+        pub _pad2: u32,
     }
 }
 
@@ -177,6 +191,48 @@ pub struct SceneData {
     pub vertices: Vec<GpuVertex>,
     pub shadow_views: Vec<crate::shadow::GpuShadowView>,
     pub ssao: Option<crate::ssao::GpuSsao>,
+    /// The planar mirrors that get a reflected-camera pass: (point, unit normal) of each
+    /// one's plane, in the order of their `GpuPrimitive.reflection` layers.
+    pub mirrors: Vec<(Vec3, Vec3)>,
+}
+
+/// At most this many planar mirrors get a reflected-camera pass (the others, and mirror
+/// spheres, reflect by ray casting the analytic primitives).
+pub const MAX_REFLECTIONS: usize = 4;
+
+/// The reflection of the camera frame `f` in the plane (q, n): the frame that sees through
+/// the mirror what the mirror shows, ray for ray (its ray through a pixel is the reflection
+/// of the camera's), with the clip plane that keeps only what lies on the camera's side.
+pub fn reflected_frame(main: &GpuFrame, q: Vec3, n: Vec3) -> Option<GpuFrame> {
+    let v3 = |a: [f32; 3]| Vec3::from(a);
+    let o = v3(main.origin);
+    let side = (o - q).dot(n);
+    let tiny = 1e-6 * (1.0 + o.abs().max_element() + q.abs().max_element());
+    if side.is_nan() || side.abs() <= tiny {
+        return None; // the eye on the mirror's plane sees it edge-on
+    }
+    let nc = if side > 0.0 { n } else { -n };
+    let mv = |v: Vec3| v - 2.0 * v.dot(n) * n;
+    let f = CameraFrame {
+        origin: o - 2.0 * side * n,
+        forward: mv(v3(main.forward)),
+        right: mv(v3(main.right)),
+        up: mv(v3(main.up)),
+        tan_half: main.tan_half,
+        width: main.width as u32,
+        height: main.height as u32,
+    };
+    let mut r = *main;
+    r.clip_from_world = clip_from_world(&f, main.near).to_cols_array_2d();
+    r.clip = [nc.x, nc.y, nc.z, -nc.dot(q)];
+    r.origin = f.origin.into();
+    r.forward = f.forward.into();
+    r.right = f.right.into();
+    r.up = f.up.into();
+    r.max_depth = main.max_depth.saturating_sub(1);
+    r.flags |= FLAG_REFLECTED;
+    r.flags &= !FLAG_SSAO;
+    Some(r)
 }
 
 /// The near-plane distance: 1e-5 of the scene's size (reverse-Z f32 depth keeps ~2^-23
@@ -284,7 +340,7 @@ impl SceneData {
         let mut vertices = Vec::new();
         for o in &scene.objects {
             let sign = if o.flip { -1.0 } else { 1.0 };
-            let mut p = GpuPrimitive { material: o.material, sign, ..Default::default() };
+            let mut p = GpuPrimitive { material: o.material, sign, reflection: NO_REFLECTION, ..Default::default() };
             match &o.shape {
                 Shape::Sphere { center, radius } => {
                     p.kind = PRIM_SPHERE;
@@ -325,6 +381,7 @@ impl SceneData {
         }
         let frame = GpuFrame {
             clip_from_world: clip_from_world(&f, near).to_cols_array_2d(),
+            clip: [0.0; 4],
             origin: f.origin.into(),
             tan_half: f.tan_half,
             forward: f.forward.into(),
@@ -344,7 +401,26 @@ impl SceneData {
             flags: FLAGS_ALL | if ssao.is_some() { FLAG_SSAO } else { 0 },
             _pad0: 0,
         };
-        SceneData { frame, materials, lights, prims, vertices, shadow_views, ssao }
+        // Planar mirrors (mirror-reflecting quads and planes) get reflected-camera passes.
+        let mut mirrors = Vec::new();
+        if scene.render.max_depth > 0 {
+            for p in prims.iter_mut() {
+                let m = &scene.materials[p.material as usize];
+                if p.kind == PRIM_SPHERE || m.mirror == Vec3::ZERO || mirrors.len() >= MAX_REFLECTIONS {
+                    continue;
+                }
+                let (q, n) = if p.kind == PRIM_PLANE {
+                    (Vec3::from(p.a), Vec3::from(p.b).normalize_or_zero())
+                } else {
+                    (Vec3::from(p.a), Vec3::from(p.b).cross(Vec3::from(p.c)).normalize_or_zero())
+                };
+                if n != Vec3::ZERO && reflected_frame(&frame, q, n).is_some() {
+                    p.reflection = mirrors.len() as u32;
+                    mirrors.push((q, n));
+                }
+            }
+        }
+        SceneData { frame, materials, lights, prims, vertices, shadow_views, ssao, mirrors }
     }
 }
 
@@ -428,6 +504,9 @@ pub struct Raster<'g> {
     ssao: crate::ssao::SsaoPass,
     proxy_pipeline: wgpu::RenderPipeline,
     mesh_pipeline: wgpu::RenderPipeline,
+    reflections: mirror::Reflections,
+    /// Single-sample pipelines for the reflection passes (None: the main ones are).
+    refl_pipelines: Option<(wgpu::RenderPipeline, wgpu::RenderPipeline)>,
     resolve: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
     vertex_buffer: Option<(wgpu::Buffer, u32)>,
     n_prims: u32,
@@ -514,77 +593,93 @@ impl<'g> Raster<'g> {
         });
         let shadows = crate::shadow::ShadowPass::new(device, &layout, &data);
         let ssao_lookup = crate::ssao::SsaoPass::lookup_layout(device);
+        let refl_layout = mirror::layout(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
-            bind_group_layouts: &[Some(&layout), Some(&shadows.lookup_layout), Some(&ssao_lookup)],
+            bind_group_layouts: &[Some(&layout), Some(&shadows.lookup_layout), Some(&ssao_lookup), Some(&refl_layout)],
             immediate_size: 0,
         });
         let module = module_from(device, "raster.wgsl", raster_source());
         let spec = Specialisation::of(scene, &data);
         let constants = spec.constants();
-        let specialised = || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
-        let depth_stencil = Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Greater), // reverse Z
-            stencil: Default::default(),
-            bias: Default::default(),
-        });
-        let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
-        let targets =
-            [Some(wgpu::ColorTargetState { format: HDR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL })];
-        let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
-        let proxy_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("proxy"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_proxy"),
-                compilation_options: specialised(),
-                buffers: &[],
-            },
-            primitive,
-            depth_stencil: depth_stencil.clone(),
-            multisample,
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some(match samples {
-                    1 => "fs_proxy",
-                    4 => "fs_proxy_ms",
-                    _ => "fs_proxy_per_sample",
-                }),
-                compilation_options: specialised(),
-                targets: &targets,
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
         let attrs = mesh_attributes();
-        let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("mesh"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_mesh"),
-                compilation_options: specialised(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<GpuVertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &attrs,
-                })],
-            },
-            primitive,
-            depth_stencil,
-            multisample,
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_mesh"),
-                compilation_options: specialised(),
-                targets: &targets,
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        // The proxy and mesh pipelines at a sample count (the reflection passes use 1).
+        let pipelines = |count: u32| {
+            let specialised = || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
+            let depth_stencil = Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Greater), // reverse Z
+                stencil: Default::default(),
+                bias: Default::default(),
+            });
+            let multisample = wgpu::MultisampleState { count, ..Default::default() };
+            let targets =
+                [Some(wgpu::ColorTargetState { format: HDR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL })];
+            let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
+            let proxy = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("proxy"),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_proxy"),
+                    compilation_options: specialised(),
+                    buffers: &[],
+                },
+                primitive,
+                depth_stencil: depth_stencil.clone(),
+                multisample,
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some(match count {
+                        1 => "fs_proxy",
+                        4 => "fs_proxy_ms",
+                        _ => "fs_proxy_per_sample",
+                    }),
+                    compilation_options: specialised(),
+                    targets: &targets,
+                }),
+                multiview_mask: None,
+                cache: None,
+            });
+            let mesh = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("mesh"),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_mesh"),
+                    compilation_options: specialised(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<GpuVertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &attrs,
+                    })],
+                },
+                primitive,
+                depth_stencil,
+                multisample,
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_mesh"),
+                    compilation_options: specialised(),
+                    targets: &targets,
+                }),
+                multiview_mask: None,
+                cache: None,
+            });
+            (proxy, mesh)
+        };
+        let (proxy_pipeline, mesh_pipeline) = pipelines(samples);
+        let refl_pipelines = (!data.mirrors.is_empty() && samples != 1).then(|| pipelines(1));
+        let reflections = mirror::Reflections::new(
+            device,
+            &refl_layout,
+            &layout,
+            [&materials, &lights, &prims],
+            &data.frame,
+            &data.mirrors,
+            (width, height),
+        );
         let ssao = crate::ssao::SsaoPass::new(
             device,
             &module,
@@ -678,7 +773,11 @@ impl<'g> Raster<'g> {
                     module: &rmod,
                     entry_point: Some("fs_resolve"),
                     compilation_options: Default::default(),
-                    targets: &targets,
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: HDR_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -706,6 +805,8 @@ impl<'g> Raster<'g> {
             ssao,
             proxy_pipeline,
             mesh_pipeline,
+            reflections,
+            refl_pipelines,
             resolve,
             vertex_buffer,
             n_prims: data.prims.len() as u32,
@@ -715,6 +816,56 @@ impl<'g> Raster<'g> {
         })
     }
 
+    /// The reflected-camera passes of the planar mirrors, one texture layer each.
+    fn record_reflections(&self, enc: &mut wgpu::CommandEncoder) {
+        let Some(depth) = &self.reflections.depth else { return };
+        let (proxy, mesh) = match &self.refl_pipelines {
+            Some((p, m)) => (p, m),
+            None => (&self.proxy_pipeline, &self.mesh_pipeline),
+        };
+        let bg = self.background;
+        for (layer, group) in self.reflections.layers.iter().zip(&self.reflections.scene_groups) {
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("reflection"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: layer,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: bg.x as f64,
+                            g: bg.y as f64,
+                            b: bg.z as f64,
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: depth,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, group, &[]);
+            pass.set_bind_group(1, &self.shadows.lookup_bind_group, &[]);
+            pass.set_bind_group(2, &self.ssao.lookup_bind_group, &[]);
+            pass.set_bind_group(3, &self.reflections.dummy, &[]);
+            if let Some((vb, n)) = &self.vertex_buffer {
+                pass.set_pipeline(mesh);
+                pass.set_vertex_buffer(0, vb.slice(..));
+                pass.draw(0..*n, 0..1);
+            }
+            if self.n_prims > 0 {
+                pass.set_pipeline(proxy);
+                pass.draw(0..PROXY_VERTICES, 0..self.n_prims);
+            }
+        }
+    }
+
     /// Records and submits one frame into the HDR target; returns at once.
     pub fn draw(&self) -> wgpu::SubmissionIndex {
         let mut enc = self.gpu.device.create_command_encoder(&Default::default());
@@ -722,9 +873,15 @@ impl<'g> Raster<'g> {
             self.shadows.record(&mut enc, &self.bind_group, self.vertex_buffer.as_ref(), self.n_prims);
             self.shadows_dirty.set(false);
         }
+        self.record_reflections(&mut enc);
         if self.frame.flags & FLAG_SSAO != 0 {
-            let groups = [&self.bind_group, &self.shadows.lookup_bind_group, &self.ssao.lookup_bind_group];
-            self.ssao.record(&mut enc, groups, self.vertex_buffer.as_ref(), self.n_prims);
+            let groups = [
+                &self.bind_group,
+                &self.shadows.lookup_bind_group,
+                &self.ssao.lookup_bind_group,
+                &self.reflections.lookup,
+            ];
+            self.ssao.record(&mut enc, &groups, self.vertex_buffer.as_ref(), self.n_prims);
         }
         {
             let bg = self.background;
@@ -756,6 +913,7 @@ impl<'g> Raster<'g> {
             pass.set_bind_group(0, &self.bind_group, &[]);
             pass.set_bind_group(1, &self.shadows.lookup_bind_group, &[]);
             pass.set_bind_group(2, &self.ssao.lookup_bind_group, &[]);
+            pass.set_bind_group(3, &self.reflections.lookup, &[]);
             if let Some((vb, n)) = &self.vertex_buffer {
                 pass.set_pipeline(&self.mesh_pipeline);
                 pass.set_vertex_buffer(0, vb.slice(..));
@@ -825,6 +983,7 @@ impl<'g> Raster<'g> {
             || data.ssao != self.ssao_params
             || data.prims.len() as u32 != self.n_prims
             || Specialisation::of(scene, &data) != self.spec
+            || data.mirrors != self.reflections.planes()
             || (scene.render.width, scene.render.height) != (self.width, self.height)
         {
             return false;
@@ -850,6 +1009,7 @@ impl<'g> Raster<'g> {
     pub fn update_frame(&mut self, frame: GpuFrame) {
         self.frame = frame;
         self.gpu.queue.write_buffer(&self.frame_buf, 0, bytemuck::bytes_of(&frame));
+        self.reflections.update(&self.gpu.queue, &frame);
     }
 
     /// Waits until the GPU has finished all submitted work.

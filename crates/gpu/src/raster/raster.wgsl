@@ -28,8 +28,36 @@ fn convention() -> u32 {
     return frame.convention;
 }
 
-// A(x) of a primary hit: the SSAO target, or 1 without SSAO.
+// Planar mirrors' reflected-camera images, one layer per mirror (raster/mirror.rs).
+@group(3) @binding(0) var reflections: texture_2d_array<f32>;
+
+fn reflected_view() -> bool {
+    return (frame.flags & FLAG_REFLECTED) != 0u;
+}
+
+// The ray parameter from which a reflected camera's ray is on the camera's side of its mirror
+// (frame.clip: n·p + w > 0 is kept); 0 for the camera itself; −1 where the ray never gets there.
+fn clip_t_min(o: vec3<f32>, d: vec3<f32>) -> f32 {
+    if !reflected_view() {
+        return 0.0;
+    }
+    let s0 = dot(frame.clip.xyz, o) + frame.clip.w;
+    let sd = dot(frame.clip.xyz, d);
+    if s0 > 0.0 {
+        return 0.0;
+    }
+    if !(sd > 0.0) {
+        return -1.0;
+    }
+    // Just past the plane, so that the mirror itself is not hit (1e-5 relative, as World::offset).
+    return -s0 / sd * (1.0 + 1e-5);
+}
+
+// A(x) of a primary hit: the SSAO target, or 1 without SSAO (and in reflected views).
 fn first_ao(px: vec2<f32>) -> f32 {
+    if reflected_view() {
+        return 1.0;
+    }
     if SSAO_ON {
         return primary_ao(px);
     }
@@ -103,7 +131,8 @@ fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMat
 // Tracer::shade and its mirror recursion, as a loop (WGSL has no recursion): mirror rays are
 // cast against the analytic primitives (meshes do not appear in mirrors; docs/gpu.md).
 // `a` is A(x) of the first hit (SSAO); hits seen in mirrors take A = 1.
-fn shade(p_in: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir_in: vec3<f32>, a: f32) -> vec3<f32> {
+// `refl`: the primitive's reflection layer (NO_REFLECTION for none), read at pixel `px`.
+fn shade(p_in: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir_in: vec3<f32>, a: f32, refl: u32, px: vec2<f32>) -> vec3<f32> {
     var p = p_in;
     var ng = ng_in;
     var ns = ns_in;
@@ -123,9 +152,14 @@ fn shade(p_in: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir
         if !MIRRORS_ON || all(m.mirror == vec3<f32>(0.0)) || depth >= frame.max_depth {
             break;
         }
+        throughput *= m.mirror;
+        if depth == 0u && refl != NO_REFLECTION && !reflected_view() {
+            // A planar mirror: what its reflected camera saw through this pixel.
+            out += throughput * textureLoad(reflections, vec2<i32>(px), i32(refl), 0).rgb;
+            break;
+        }
         let r = reflect(v, ns);
         let o = offset_origin(p, ng, r);
-        throughput *= m.mirror;
         let k = closest_prim(o, r, 0.0, T_INF);
         if k == 0xffffffffu {
             out += throughput * frame.background;
@@ -164,12 +198,16 @@ struct ShadedOut {
 fn shade_prim(prim: u32, px: vec2<f32>) -> ShadedOut {
     let pr = prims[prim];
     let dir = camera_dir(px);
-    let h = intersect_prim(pr, frame.origin, dir, 0.0, T_INF);
+    let t_min = clip_t_min(frame.origin, dir);
+    if t_min < 0.0 {
+        discard;
+    }
+    let h = intersect_prim(pr, frame.origin, dir, t_min, T_INF);
     if !h.ok {
         discard;
     }
     var out: ShadedOut;
-    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir, first_ao(px)), 1.0);
+    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir, first_ao(px), pr.reflection, px), 1.0);
     out.depth = depth_of(h.p);
     return out;
 }
@@ -220,7 +258,7 @@ fn fs_proxy_ms(in: ProxyOut) -> ShadedMsOut {
         h = intersect_prim(pr, frame.origin, dir, 0.0, T_INF);
     }
     var out: ShadedMsOut;
-    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir, first_ao(in.pos.xy)), 1.0);
+    out.color = vec4<f32>(shade(h.p, h.ng, h.ng, pr.material, dir, first_ao(in.pos.xy), pr.reflection, in.pos.xy), 1.0);
     out.depth = depth_of(h.p);
     out.mask = mask;
     return out;
@@ -270,8 +308,11 @@ fn mesh_normal(in: MeshOut) -> vec3<f32> {
 
 @fragment
 fn fs_mesh(in: MeshOut) -> @location(0) vec4<f32> {
+    if reflected_view() && dot(frame.clip.xyz, in.p) + frame.clip.w <= 0.0 {
+        discard; // behind the mirror
+    }
     let dir = camera_dir(in.pos.xy);
-    return vec4<f32>(shade(in.p, in.ng, mesh_normal(in), in.material, dir, first_ao(in.pos.xy)), 1.0);
+    return vec4<f32>(shade(in.p, in.ng, mesh_normal(in), in.material, dir, first_ao(in.pos.xy), NO_REFLECTION, in.pos.xy), 1.0);
 }
 
 // ---- G-buffer for SSAO: depth and the shading normal turned to the viewer, one sample --------

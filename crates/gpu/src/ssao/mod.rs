@@ -330,7 +330,7 @@ impl SsaoPass {
     pub(crate) fn record(
         &self,
         enc: &mut wgpu::CommandEncoder,
-        groups: [&wgpu::BindGroup; 3],
+        groups: &[&wgpu::BindGroup],
         vertices: Option<&(wgpu::Buffer, u32)>,
         n_prims: u32,
     ) {

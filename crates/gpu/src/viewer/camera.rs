@@ -10,7 +10,7 @@ pub fn orbit(c: &mut Camera, yaw: f32, pitch: f32) {
     let up = c.up.normalize_or(Vec3::Y);
     let offset = c.position - c.look_at;
     let r = offset.length();
-    if !(r > 0.0) {
+    if r.is_nan() || r <= 0.0 {
         return;
     }
     let yawed = glam::Quat::from_axis_angle(up, -yaw) * offset;

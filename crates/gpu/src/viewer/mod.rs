@@ -72,13 +72,15 @@ pub struct ViewReport {
 /// Opens the viewer on `scene` and returns when its window closes.
 pub fn run(scene: Scene, opts: ViewOptions) -> Result<ViewReport, String> {
     let (w, h) = opts.size.unwrap_or((scene.render.width, scene.render.height));
-    let mut native = eframe::NativeOptions::default();
-    native.renderer = eframe::Renderer::Wgpu;
-    // Dithering would add ±1 to the bytes of the image, which are the PNG's.
-    native.dithering = false;
-    native.viewport = egui::ViewportBuilder::default()
-        .with_inner_size([w as f32 + PANEL_WIDTH, h as f32])
-        .with_title(format!("illum view — {}", opts.title));
+    let mut native = eframe::NativeOptions {
+        renderer: eframe::Renderer::Wgpu,
+        // Dithering would add ±1 to the bytes of the image, which are the PNG's.
+        dithering: false,
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([w as f32 + PANEL_WIDTH, h as f32])
+            .with_title(format!("illum view — {}", opts.title)),
+        ..Default::default()
+    };
     let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
     setup.device_descriptor = Arc::new(Gpu::device_descriptor);
     native.wgpu_options.wgpu_setup = egui_wgpu::WgpuSetup::CreateNew(setup);
