@@ -238,9 +238,13 @@ pub fn reflected_frame(main: &GpuFrame, q: Vec3, n: Vec3) -> Option<GpuFrame> {
 /// The near-plane distance: 1e-5 of the scene's size (reverse-Z f32 depth keeps ~2^-23
 /// relative precision everywhere, so a tiny near plane costs nothing).
 fn near_plane(scene: &Scene) -> f32 {
+    near_from(scene.finite_bounds(), scene.camera.position)
+}
+
+fn near_from(bounds: Option<(Vec3, Vec3)>, eye: Vec3) -> f32 {
     let mut size = 1.0f32;
-    if let Some((lo, hi)) = scene.finite_bounds() {
-        size = (hi - lo).length() + (scene.camera.position - 0.5 * (lo + hi)).length();
+    if let Some((lo, hi)) = bounds {
+        size = (hi - lo).length() + (eye - 0.5 * (lo + hi)).length();
     }
     if size.is_finite() && size > 0.0 {
         1e-5 * size
@@ -313,10 +317,14 @@ pub fn area_lights(scene: &Scene) -> Vec<GpuLight> {
 /// World::scale of the CPU engine: the larger of the bounds' radius and the camera's distance
 /// from their centre (1 without finite geometry).
 fn world_scale(scene: &Scene) -> f32 {
+    scale_from(scene.finite_bounds(), scene.camera.position)
+}
+
+fn scale_from(bounds: Option<(Vec3, Vec3)>, eye: Vec3) -> f32 {
     let mut scale = 1.0f32;
-    if let Some((lo, hi)) = scene.finite_bounds() {
+    if let Some((lo, hi)) = bounds {
         let c = 0.5 * (lo + hi);
-        scale = (0.5 * (hi - lo).length()).max((scene.camera.position - c).length());
+        scale = (0.5 * (hi - lo).length()).max((eye - c).length());
     }
     if scale.is_finite() && scale > 0.0 {
         scale
@@ -496,6 +504,8 @@ pub struct Raster<'g> {
     n_lights: usize,
     ssao_params: Option<crate::ssao::GpuSsao>,
     spec: Specialisation,
+    /// The scene's finite bounds (near plane and offsets follow the camera).
+    bounds: Option<(Vec3, Vec3)>,
     /// The shadow maps depend on the lights and the geometry, not on the camera: they are
     /// drawn again only after a change (`update_scene`, `invalidate_shadows`).
     shadows_dirty: std::cell::Cell<bool>,
@@ -799,6 +809,7 @@ impl<'g> Raster<'g> {
             n_lights: data.lights.len(),
             ssao_params: data.ssao,
             spec,
+            bounds: scene.finite_bounds(),
             shadows_dirty: std::cell::Cell::new(true),
             frame: data.frame,
             shadows,
@@ -963,6 +974,9 @@ impl<'g> Raster<'g> {
     pub fn set_camera(&mut self, camera: &illum_core::camera::Camera) {
         let f = camera.frame(self.width, self.height);
         let mut frame = self.frame;
+        // As a new engine would: the near plane and the ray offsets' scale follow the eye.
+        frame.near = near_from(self.bounds, camera.position);
+        frame.scale = scale_from(self.bounds, camera.position);
         frame.clip_from_world = clip_from_world(&f, frame.near).to_cols_array_2d();
         frame.origin = f.origin.into();
         frame.tan_half = f.tan_half;
