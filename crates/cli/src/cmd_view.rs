@@ -38,7 +38,7 @@ pub struct Args {
     /// Turn the camera by 1° every frame (to measure frame times while the view changes)
     #[arg(long)]
     orbit: bool,
-    /// Always draw the full resolution (by default the view drops to 1/2, 1/3 or 1/4 of it
+    /// Always draw the full resolution (by default the view drops to 1/2 … 1/8 of it per axis
     /// while the camera or the scene changes, when a full frame would take over 18 ms)
     #[arg(long)]
     full_res: bool,

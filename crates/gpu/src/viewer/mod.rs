@@ -134,6 +134,8 @@ struct View {
 /// The raster time above which the view drops its resolution while it changes (s): with the
 /// window's own drawing this keeps ≥ 30 frames per second.
 pub const FRAME_BUDGET_S: f64 = 0.018;
+/// The interactive view is at least 1/MAX_SCALE_DOWN of the full one per axis.
+pub const MAX_SCALE_DOWN: u32 = 8;
 /// Time without changes after which the full view is drawn again (s).
 pub const SETTLE_S: f64 = 0.15;
 
@@ -174,7 +176,7 @@ pub(crate) struct App {
     fast: Option<View>,
     /// Which of the two the window shows now.
     showing_fast: bool,
-    /// Scale of the interactive view (1, 1/2, 1/3 or 1/4 per axis).
+    /// Scale divisor of the interactive view (1/k per axis, k ≤ MAX_SCALE_DOWN).
     pub(crate) fast_scale: u32,
     pub(crate) adaptive: bool,
     last_change: Instant,
@@ -364,7 +366,7 @@ impl App {
         let draw_fast = fast_ok && changed && self.full.is_some();
         let result = if draw_fast {
             // Fragments scale with the area: the largest level whose estimate fits the budget.
-            let level = (1..=4u32).find(|k| self.full_time / (*k * *k) as f64 <= FRAME_BUDGET_S).unwrap_or(4);
+            let level = (1..=MAX_SCALE_DOWN).find(|k| self.full_time / (*k * *k) as f64 <= FRAME_BUDGET_S).unwrap_or(MAX_SCALE_DOWN);
             if level != self.fast_scale {
                 self.fast_scale = level;
             }
