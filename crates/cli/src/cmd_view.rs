@@ -15,7 +15,7 @@ Buttons: \"render with trace (CPU)\" renders the current view with the CPU ray t
 \"save TOML\" writes the edited scene (camera included); \"screenshot\" saves the window as PNG.\n\n\
 Needs a display (X11 or Wayland) and a GPU driver; without a GPU, Mesa's software Vulkan (lavapipe: \
 apt-get install mesa-vulkan-drivers libvulkan1) works.",
-    after_help = "Examples:\n  illum view                                    # the built-in `spheres` demo\n  illum view scenes/bunny.toml --size 1280x720\n  illum view my.toml --set materials.1.shininess=200\n  illum view --frames 120 --orbit --json        # measure frame times while the camera turns\n  illum view --frames 30 --screenshot shot.png  # save a screenshot of the window, then close"
+    after_help = "Examples:\n  illum view                                    # the built-in `spheres` demo\n  illum view scenes/bunny.toml --size 1280x720\n  illum view my.toml --set materials.1.shininess=200\n  illum view --frames 120 --orbit --json        # measure frame times while the camera turns\n  illum view --frames 30 --screenshot shot.png  # save a screenshot of the window, then close\n  illum view --trace --frames 30 --screenshot shot.png   # with the CPU render beside it"
 )]
 pub struct Args {
     /// Scene file (.toml or .json), or a .gltf/.glb; absent: the built-in `spheres` demo
@@ -35,6 +35,9 @@ pub struct Args {
     /// After --frames frames, save a screenshot of the whole window (PNG) and close
     #[arg(long, requires = "frames")]
     screenshot: Option<PathBuf>,
+    /// Start "render with trace (CPU)" at once; with --screenshot the screenshot waits for it
+    #[arg(long)]
+    trace: bool,
     /// Turn the camera by 1° every frame (to measure frame times while the view changes)
     #[arg(long)]
     orbit: bool,
@@ -66,6 +69,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         frames: a.frames,
         orbit: a.orbit,
         adaptive: !a.full_res,
+        trace: a.trace,
         save_to: a.save_to,
         title,
     };
@@ -82,6 +86,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "interactive_scale": r.interactive_scale,
             "fps": if r.mean_frame_s > 0.0 { 1.0 / r.mean_frame_s } else { 0.0 },
             "screenshot": r.screenshot.map(|p| p.display().to_string()),
+            "trace_s": r.trace_s,
+            "trace_vs_raster": r.trace_vs_raster.map(|m| serde_json::json!({
+                "rmse": m.rmse, "psnr_db": m.psnr, "ssim": m.ssim, "max_abs": m.max_abs
+            })),
         });
         println!("{v}");
     } else if a.frames > 0 {
@@ -99,6 +107,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         );
         if let Some(p) = r.screenshot {
             eprintln!("screenshot: {}", p.display());
+        }
+        if let Some(m) = r.trace_vs_raster {
+            eprintln!("raster vs trace: RMSE {:.3e}, PSNR {:.1} dB, SSIM {:.4}", m.rmse, m.psnr, m.ssim);
         }
     }
     Ok(())

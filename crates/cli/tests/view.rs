@@ -153,5 +153,22 @@ fn the_viewer_shows_the_scene_under_xvfb() {
     }
     eprintln!("view at ({}, {}): mean |screenshot − raster render| = {:.3} (8-bit)", best.1, best.2, best.0);
     assert!(best.0 < 1.0, "the 3D view does not show the raster render of the scene (mean abs diff {:.2})", best.0);
+
+    // "render with trace (CPU)": the CPU render of the view arrives in its panel and agrees
+    // with the raster view (the twins; spheres demo, 4 samples either way).
+    let out = Command::new(env!("CARGO_BIN_EXE_illum"))
+        .args(["view", "--size", &format!("{w}x{h}"), "--trace", "--frames", "4", "--json"])
+        .env("DISPLAY", &display)
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .env_remove("WAYLAND_DISPLAY")
+        .current_dir(&dir)
+        .output()
+        .expect("run illum view --trace");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json = String::from_utf8_lossy(&out.stdout);
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap_or_else(|e| panic!("{e}: {json}"));
+    eprintln!("with --trace: {v}");
+    let psnr = v["trace_vs_raster"]["psnr_db"].as_f64().expect("the trace render was compared with the view");
+    assert!(psnr > 40.0, "raster and trace differ in the viewer: PSNR {psnr} dB");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -45,6 +45,8 @@ pub struct ViewOptions {
     /// Draw a smaller image while the view changes when the full one is slower than
     /// `FRAME_BUDGET_S` (the full image follows once the changes settle).
     pub adaptive: bool,
+    /// Start "render with trace" at once (a scripted screenshot then waits for it).
+    pub trace: bool,
     /// Where "save" writes the edited scene.
     pub save_to: PathBuf,
     /// A short name for the title bar.
@@ -67,6 +69,10 @@ pub struct ViewReport {
     /// Scale divisor of the interactive view (1 = it is the full view).
     pub interactive_scale: u32,
     pub screenshot: Option<PathBuf>,
+    /// The last "render with trace": its seconds, and the raster view against it (when the
+    /// view had not changed meanwhile).
+    pub trace_s: Option<f64>,
+    pub trace_vs_raster: Option<illum_core::compare::Metrics>,
 }
 
 /// Opens the viewer on `scene` and returns when its window closes.
@@ -116,6 +122,8 @@ struct TraceJob {
     rx: mpsc::Receiver<Result<(Image, f64, u64), String>>,
     exposure: f32,
     tonemap: illum_core::tonemap::Tonemap,
+    /// `App::version` when it started: the raster view is compared only if nothing changed.
+    version: u64,
 }
 
 /// One raster engine with its tone mapper and the egui texture showing it.
@@ -144,6 +152,8 @@ struct TraceResult {
     texture: egui::TextureHandle,
     info: String,
     image: Image,
+    seconds: f64,
+    metrics: Option<illum_core::compare::Metrics>,
 }
 
 /// What the panel changed this frame.
@@ -195,6 +205,8 @@ pub(crate) struct App {
     frames: u64,
     trace: Option<TraceJob>,
     trace_result: Option<TraceResult>,
+    /// Counts the edits of the scene and camera.
+    version: u64,
     pub(crate) save_path: String,
     pub(crate) shot_path: String,
     pub(crate) status: String,
@@ -203,6 +215,8 @@ pub(crate) struct App {
     report: Arc<Mutex<Option<Result<ViewReport, String>>>>,
     shot: Arc<Mutex<Option<Result<PathBuf, String>>>>,
     shot_requested: bool,
+    /// Frames of a scripted run (`--frames`), counted once any `--trace` render is done.
+    script_frames: u64,
     closing: bool,
 }
 
@@ -242,6 +256,7 @@ impl App {
             frames: 0,
             trace: None,
             trace_result: None,
+            version: 0,
             save_path: opts.save_to.display().to_string(),
             shot_path: "illum-view.png".into(),
             status: String::new(),
@@ -250,6 +265,7 @@ impl App {
             report,
             shot: Arc::new(Mutex::new(None)),
             shot_requested: false,
+            script_frames: 0,
             closing: false,
         }
     }
@@ -360,13 +376,18 @@ impl App {
         if changed {
             self.last_change = now;
         }
+        if c.camera || c.scene || c.rebuild {
+            self.version += 1;
+        }
         let full_needed = self.full.as_ref().is_none_or(|v| v.pending.any());
         let fast_ok = self.adaptive && self.full_time > FRAME_BUDGET_S;
         let settled = now.duration_since(self.last_change).as_secs_f64() > SETTLE_S;
         let draw_fast = fast_ok && changed && self.full.is_some();
         let result = if draw_fast {
             // Fragments scale with the area: the largest level whose estimate fits the budget.
-            let level = (1..=MAX_SCALE_DOWN).find(|k| self.full_time / (*k * *k) as f64 <= FRAME_BUDGET_S).unwrap_or(MAX_SCALE_DOWN);
+            let level = (1..=MAX_SCALE_DOWN)
+                .find(|k| self.full_time / (*k * *k) as f64 <= FRAME_BUDGET_S)
+                .unwrap_or(MAX_SCALE_DOWN);
             if level != self.fast_scale {
                 self.fast_scale = level;
             }
@@ -450,6 +471,7 @@ impl App {
             rx,
             exposure: self.scene.render.exposure,
             tonemap: self.scene.render.tonemap,
+            version: self.version,
         });
     }
 
@@ -467,14 +489,27 @@ impl App {
                 let bytes = image.to_srgb8(job.exposure, job.tonemap);
                 let ci = egui::ColorImage::from_rgb([image.width as usize, image.height as usize], &bytes);
                 let texture = ctx.load_texture("trace", ci, egui::TextureOptions::LINEAR);
-                let info = format!(
+                let mut info = format!(
                     "trace engine (CPU): {}×{}, {:.2} s, {:.1} M rays",
                     image.width,
                     image.height,
                     seconds,
                     rays as f64 * 1e-6
                 );
-                self.trace_result = Some(TraceResult { texture, info, image });
+                // The twins side by side: the raster view of the same scene against it.
+                let mut metrics = None;
+                if job.version == self.version && self.terms == FLAGS_ALL {
+                    if let Some(raster) = self.full.as_ref().and_then(|v| v.raster.read_back().ok()) {
+                        if let Ok(m) = illum_core::compare::compare(&image, &raster) {
+                            info += &format!(
+                                "\nraster vs trace (linear radiance): RMSE {:.2e}, PSNR {:.1} dB, SSIM {:.4}",
+                                m.rmse, m.psnr, m.ssim
+                            );
+                            metrics = Some(m);
+                        }
+                    }
+                }
+                self.trace_result = Some(TraceResult { texture, info, image, seconds, metrics });
                 self.trace = None;
             }
             Ok(Err(e)) => {
@@ -529,6 +564,8 @@ impl App {
                 full_raster_s: self.full_time,
                 interactive_scale: if self.adaptive && self.full_time > FRAME_BUDGET_S { self.fast_scale } else { 1 },
                 screenshot: other.and_then(|s| s.ok()),
+                trace_s: self.trace_result.as_ref().map(|t| t.seconds),
+                trace_vs_raster: self.trace_result.as_ref().and_then(|t| t.metrics),
             }),
         };
         if let Ok(mut rep) = self.report.lock() {
@@ -631,6 +668,9 @@ impl eframe::App for App {
         self.last_frame = Some(now);
         self.frames += 1;
         self.poll_trace(&ctx);
+        if self.opts.trace && self.frames == 3 {
+            self.start_trace(&ctx);
+        }
 
         egui::Panel::left("controls").resizable(false).exact_size(PANEL_WIDTH).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| panel::controls(self, ui));
@@ -640,19 +680,23 @@ impl eframe::App for App {
             let mut open = true;
             let (tex, info) = (res.texture.id(), res.info.clone());
             let size = res.texture.size_vec2();
-            egui::Window::new("render with trace").open(&mut open).default_width(size.x.min(640.0)).show(&ctx, |ui| {
-                ui.label(info);
-                let w = ui.available_width().min(size.x);
-                ui.image(egui::load::SizedTexture::new(tex, egui::vec2(w, w * size.y / size.x)));
-                if ui.button("save EXR (linear radiance)").clicked() {
-                    let path = PathBuf::from("illum-view-trace.exr");
-                    let r = illum_core::image::save(&res.image, &path, 0.0, illum_core::tonemap::Tonemap::Clamp);
-                    self.status = match r {
-                        Ok(()) => format!("saved {}", path.display()),
-                        Err(e) => e,
-                    };
-                }
-            });
+            egui::Window::new("render with trace")
+                .open(&mut open)
+                .default_pos(egui::pos2(PANEL_WIDTH + 16.0, 16.0))
+                .default_width(size.x.min(640.0))
+                .show(&ctx, |ui| {
+                    ui.label(info);
+                    let w = ui.available_width().min(size.x);
+                    ui.image(egui::load::SizedTexture::new(tex, egui::vec2(w, w * size.y / size.x)));
+                    if ui.button("save EXR (linear radiance)").clicked() {
+                        let path = PathBuf::from("illum-view-trace.exr");
+                        let r = illum_core::image::save(&res.image, &path, 0.0, illum_core::tonemap::Tonemap::Clamp);
+                        self.status = match r {
+                            Ok(()) => format!("saved {}", path.display()),
+                            Err(e) => e,
+                        };
+                    }
+                });
             if !open {
                 self.trace_result = None;
             }
@@ -703,15 +747,20 @@ impl eframe::App for App {
                 Err(e) => format!("screenshot: {e}"),
             };
         }
-        if !self.closing && self.opts.frames > 0 {
+        // Scripted runs count their frames after the CPU render they wait for (if any).
+        let waiting_for_trace = self.opts.trace && (self.trace.is_some() || self.frames <= 3);
+        if !waiting_for_trace {
+            self.script_frames += 1;
+        }
+        if !self.closing && self.opts.frames > 0 && !waiting_for_trace {
             match (&self.opts.screenshot, shot) {
                 (Some(_), Some(s)) if self.shot_requested => self.finish(&ctx, Some(s)),
-                (Some(p), _) if self.frames >= self.opts.frames as u64 && !self.shot_requested => {
+                (Some(p), _) if self.script_frames >= self.opts.frames as u64 && !self.shot_requested => {
                     self.shot_requested = true;
                     let p = p.clone();
                     self.screenshot(&ctx, p);
                 }
-                (None, _) if self.frames >= self.opts.frames as u64 => self.finish(&ctx, None),
+                (None, _) if self.script_frames >= self.opts.frames as u64 => self.finish(&ctx, None),
                 _ => {}
             }
             ctx.request_repaint();
@@ -738,6 +787,8 @@ impl eframe::App for App {
                     full_raster_s: self.full_time,
                     interactive_scale: self.fast_scale,
                     screenshot: None,
+                    trace_s: self.trace_result.as_ref().map(|t| t.seconds),
+                    trace_vs_raster: self.trace_result.as_ref().and_then(|t| t.metrics),
                 }));
             }
         }
