@@ -55,6 +55,7 @@ enum Command {
 }
 
 fn main() {
+    quiet_vulkan_device_select();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(a) => cmd_render::run(a),
@@ -70,6 +71,19 @@ fn main() {
     if let Err(e) = result {
         eprintln!("error: {e:#}");
         std::process::exit(1);
+    }
+}
+
+/// Mesa's Vulkan device-select layer (installed with lavapipe) connects to a Wayland display to
+/// order the GPUs, and on a headless machine prints "error: XDG_RUNTIME_DIR is invalid or not
+/// set" for every render. Where no Wayland session can exist (no XDG_RUNTIME_DIR and no
+/// WAYLAND_DISPLAY) it has nothing to choose by, so it is turned off (its documented
+/// `NODEVICE_SELECT=1`), before any thread starts.
+fn quiet_vulkan_device_select() {
+    let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty());
+    let runtime_ok = var("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+    if !runtime_ok && var("WAYLAND_DISPLAY").is_none() && var("NODEVICE_SELECT").is_none() {
+        std::env::set_var("NODEVICE_SELECT", "1");
     }
 }
 
