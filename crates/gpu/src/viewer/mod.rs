@@ -109,7 +109,13 @@ pub fn run(scene: Scene, opts: ViewOptions) -> Result<ViewReport, String> {
             Ok(Box::new(App::new(rs, scene, opts, out)))
         }),
     )
-    .map_err(|e| format!("cannot open the viewer window: {e}"))?;
+    .map_err(|e| {
+        format!(
+            "cannot open the viewer window: {e} (illum view needs a display, X11 or Wayland, and a GPU \
+             driver; on a headless machine run it under a virtual X server: xvfb-run illum view; \
+             without a GPU install Mesa's lavapipe: apt-get install mesa-vulkan-drivers libvulkan1)"
+        )
+    })?;
     let result = report.lock().map_err(|e| e.to_string())?.take();
     result.unwrap_or_else(|| Err("the viewer closed before it drew a frame".into()))
 }
