@@ -228,10 +228,25 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 /// `--engine raster`: the GPU rasteriser, headless; the same image files as the CPU path.
 #[cfg(feature = "gpu")]
 fn run_raster(scene: &Scene, a: &Args) -> anyhow::Result<()> {
-    if a.layers {
-        bail!("--layers: the raster engine does not write per-term layers yet (use --engine trace or path)");
-    }
     let r = &scene.render;
+    if a.layers {
+        let (beauty, layers, seconds, adapter) = illum_gpu::raster::render_layers(scene)?;
+        let layers: Vec<illum_cpu::layers::LayerImage> = layers
+            .into_iter()
+            .map(|(name, image)| illum_cpu::layers::LayerImage { name, scalar: false, image })
+            .collect();
+        crate::layers_out::write(&beauty, &layers, &a.output, r.exposure, r.tonemap)?;
+        eprintln!(
+            "{}×{} raster ({}), {} samples, layers {}, on {adapter}: {seconds:.3} s → {}",
+            r.width,
+            r.height,
+            r.convention.name(),
+            r.samples,
+            illum_gpu::raster::LAYERS.map(|(n, _)| n).join(" + "),
+            a.output.display()
+        );
+        return Ok(());
+    }
     let out = illum_gpu::render(scene)?;
     image::save(&out.image, &a.output, r.exposure, r.tonemap).map_err(anyhow::Error::msg)?;
     eprintln!(

@@ -85,3 +85,27 @@ fn unsupported_sample_count_is_a_clear_error() {
     assert!(err.contains("samples = 3") && !err.contains("panicked"), "{err}");
     assert!(!dir.join("x.png").exists());
 }
+
+#[test]
+fn raster_layers_write_the_additive_layers_that_sum_to_the_beauty() {
+    let dir = tmpdir("layers");
+    std::fs::write(dir.join("s.toml"), SCENE).unwrap();
+    let out = illum(&["render", "s.toml", "--layers", "-o", "l.exr"], &dir);
+    if no_adapter("raster_layers_write_the_additive_layers_that_sum_to_the_beauty", &out) {
+        return;
+    }
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (w, h, chans) = illum_core::image::load_exr_channels(&dir.join("l.exr")).unwrap();
+    let ch = |n: &str| &chans.iter().find(|c| c.0 == n).unwrap_or_else(|| panic!("{n} missing")).1;
+    for i in 0..(w * h) as usize {
+        let sum: f32 =
+            ["emission.R", "ambient.R", "diffuse.R", "specular.R", "mirror.R"].iter().map(|n| ch(n)[i]).sum();
+        assert!((sum - ch("R")[i]).abs() <= 1e-6 * ch("R")[i].abs().max(1.0));
+    }
+    assert!(ch("diffuse.G").iter().any(|&v| v > 0.0), "the lit sphere is in the diffuse layer");
+    let out = illum(&["render", "s.toml", "--layers", "-o", "l.png"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for n in ["emission", "ambient", "diffuse", "specular", "mirror", "terms"] {
+        assert!(dir.join(format!("l.{n}.png")).is_file(), "l.{n}.png");
+    }
+}

@@ -41,7 +41,8 @@ crate::gpu_consts! { wgsl_consts;
     PRIM_SPHERE: u32 = 0;
     PRIM_PLANE: u32 = 1;
     PRIM_QUAD: u32 = 2;
-    /// GpuFrame.flags: which terms are drawn (the viewer's toggles; all set for renders)
+    /// GpuFrame.flags: which terms of the first hit are drawn (the viewer's toggles and the
+    /// layers; all set for renders)
     FLAG_AMBIENT: u32 = 1;
     FLAG_DIFFUSE: u32 = 2;
     FLAG_SPECULAR: u32 = 4;
@@ -52,8 +53,14 @@ crate::gpu_consts! { wgsl_consts;
     FLAG_REFLECTED: u32 = 32;
     /// GpuPrimitive.reflection of a primitive without a reflection pass
     NO_REFLECTION: u32 = 0xffffffff;
+    /// emitted radiance seen directly, and the background where the camera ray misses
+    FLAG_EMISSION: u32 = 64;
+    /// everything seen in mirrors (mirror reflectance × the reflected radiance, every term)
+    FLAG_MIRROR: u32 = 128;
+    /// the additive terms: emission, ambient, diffuse, specular, mirror
+    FLAGS_TERMS: u32 = 199;
     /// every term and shadows (SSAO is added where the scene has it)
-    FLAGS_ALL: u32 = 15;
+    FLAGS_ALL: u32 = 207;
 }
 
 crate::gpu_struct! {
@@ -230,7 +237,8 @@ pub fn reflected_frame(main: &GpuFrame, q: Vec3, n: Vec3) -> Option<GpuFrame> {
     r.right = f.right.into();
     r.up = f.up.into();
     r.max_depth = main.max_depth.saturating_sub(1);
-    r.flags |= FLAG_REFLECTED;
+    // The whole reflected image is the mirror term: every term of what it shows.
+    r.flags |= FLAG_REFLECTED | FLAGS_TERMS;
     r.flags &= !FLAG_SSAO;
     Some(r)
 }
@@ -895,7 +903,8 @@ impl<'g> Raster<'g> {
             self.ssao.record(&mut enc, &groups, self.vertex_buffer.as_ref(), self.n_prims);
         }
         {
-            let bg = self.background;
+            // Where the camera ray misses: the background, part of the emission layer.
+            let bg = if self.frame.flags & FLAG_EMISSION != 0 { self.background } else { Vec3::ZERO };
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("forward"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -1035,6 +1044,32 @@ impl<'g> Raster<'g> {
             .map_err(|e| GpuError::Device(e.to_string()))
     }
 
+    /// The additive layers (as `illum render --layers` names them: emission, ambient, diffuse,
+    /// specular, mirror), one frame each, and the beauty as their sum.
+    pub fn render_layers(&mut self) -> Result<(Image, Vec<(&'static str, Image)>), GpuError> {
+        let base = self.frame;
+        let keep = base.flags & !FLAGS_TERMS;
+        let mut layers = Vec::new();
+        for (name, bit) in LAYERS {
+            let mut f = base;
+            f.flags = keep | bit;
+            self.update_frame(f);
+            let img = self.render();
+            if img.is_err() {
+                self.update_frame(base);
+            }
+            layers.push((name, img?));
+        }
+        self.update_frame(base);
+        let mut beauty = Image::new(self.width, self.height);
+        for (_, l) in &layers {
+            for (b, p) in beauty.pixels.iter_mut().zip(&l.pixels) {
+                *b += *p;
+            }
+        }
+        Ok((beauty, layers))
+    }
+
     /// Draws one frame and reads it back as linear radiance.
     pub fn render(&self) -> Result<Image, GpuError> {
         self.draw();
@@ -1084,6 +1119,15 @@ impl<'g> Raster<'g> {
     }
 }
 
+/// The raster engine's additive layers and the flag that draws each alone.
+pub const LAYERS: [(&str, u32); 5] = [
+    ("emission", FLAG_EMISSION),
+    ("ambient", FLAG_AMBIENT),
+    ("diffuse", FLAG_DIFFUSE),
+    ("specular", FLAG_SPECULAR),
+    ("mirror", FLAG_MIRROR),
+];
+
 /// What a raster render produced.
 #[derive(Debug, Clone)]
 pub struct RasterOutput {
@@ -1091,6 +1135,22 @@ pub struct RasterOutput {
     /// Upload, pipelines, draw and read-back, seconds.
     pub seconds: f64,
     pub adapter: String,
+}
+
+/// Renders the scene's layers on the default adapter: (beauty = their sum, layers, seconds,
+/// adapter).
+pub fn render_layers(scene: &Scene) -> Result<(Image, Vec<(&'static str, Image)>, f64, String), GpuError> {
+    let t0 = Instant::now();
+    let gpu = Gpu::new()?;
+    let oom = gpu.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let out = Raster::new(&gpu, scene).and_then(|mut r| r.render_layers());
+    let caught = pollster::block_on(validation.pop()).or(pollster::block_on(oom.pop()));
+    if let Some(e) = caught {
+        return Err(GpuError::Device(e.to_string()));
+    }
+    let (beauty, layers) = out?;
+    Ok((beauty, layers, t0.elapsed().as_secs_f64(), gpu.adapter_name.clone()))
 }
 
 /// Renders the scene on the default adapter (the `raster` engine, headless).

@@ -91,13 +91,14 @@ fn offset_origin(p: vec3<f32>, ng: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
 // The local part of Tracer::shade: emission, global ambient (× A), Σ light terms with
 // S_i from the shadow maps. `ng`, `n` are already turned to the viewer; `front` says whether
 // the viewer sees the front face (emission leaves it only).
-fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMaterial, v: vec3<f32>, a: f32) -> vec3<f32> {
+// `terms`: which of FLAG_EMISSION, FLAG_AMBIENT, FLAG_DIFFUSE, FLAG_SPECULAR are added.
+fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMaterial, v: vec3<f32>, a: f32, terms: u32) -> vec3<f32> {
     var out = vec3<f32>(0.0);
-    if front {
+    if front && (terms & FLAG_EMISSION) != 0u {
         out = m.emission;
     }
     let conv = convention();
-    if (frame.flags & FLAG_AMBIENT) != 0u && any(frame.e_a != vec3<f32>(0.0)) && any(m.ambient != vec3<f32>(0.0)) {
+    if (terms & FLAG_AMBIENT) != 0u && any(frame.e_a != vec3<f32>(0.0)) && any(m.ambient != vec3<f32>(0.0)) {
         out += ambient_term(m, conv, frame.e_a, frame.c_a, a);
     }
     for (var i = 0u; i < frame.n_lights; i++) {
@@ -115,13 +116,13 @@ fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMat
             }
         }
         let t = light_terms(m, conv, n, v, ls.l, ls.e, light.color, s);
-        if (frame.flags & FLAG_AMBIENT) != 0u {
+        if (terms & FLAG_AMBIENT) != 0u {
             out += t.ambient;
         }
-        if (frame.flags & FLAG_DIFFUSE) != 0u {
+        if (terms & FLAG_DIFFUSE) != 0u {
             out += t.diffuse;
         }
-        if (frame.flags & FLAG_SPECULAR) != 0u {
+        if (terms & FLAG_SPECULAR) != 0u {
             out += t.specular;
         }
     }
@@ -129,8 +130,10 @@ fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMat
 }
 
 // Tracer::shade and its mirror recursion, as a loop (WGSL has no recursion): mirror rays are
-// cast against the analytic primitives (meshes do not appear in mirrors; docs/gpu.md).
-// `a` is A(x) of the first hit (SSAO); hits seen in mirrors take A = 1.
+// cast against the analytic primitives (meshes do not appear in mirrors; docs/gpu.md), or a
+// planar mirror's reflected view is read. `a` is A(x) of the first hit (SSAO); hits seen in
+// mirrors take A = 1. The term flags choose the first hit's terms (the layers of
+// crates/cpu/src/layers.rs); FLAG_MIRROR adds everything seen in mirrors, every term.
 // `refl`: the primitive's reflection layer (NO_REFLECTION for none), read at pixel `px`.
 fn shade(p_in: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir_in: vec3<f32>, a: f32, refl: u32, px: vec2<f32>) -> vec3<f32> {
     var p = p_in;
@@ -148,8 +151,8 @@ fn shade(p_in: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir
             ng = -ng;
             ns = -ns;
         }
-        out += throughput * shade_local(p, ng, ns, front, m, v, select(1.0, a, depth == 0u));
-        if !MIRRORS_ON || all(m.mirror == vec3<f32>(0.0)) || depth >= frame.max_depth {
+        out += throughput * shade_local(p, ng, ns, front, m, v, select(1.0, a, depth == 0u), select(FLAGS_TERMS, frame.flags, depth == 0u));
+        if !MIRRORS_ON || (frame.flags & FLAG_MIRROR) == 0u || all(m.mirror == vec3<f32>(0.0)) || depth >= frame.max_depth {
             break;
         }
         throughput *= m.mirror;

@@ -8,7 +8,7 @@ use illum_core::shading::{Convention, Model};
 use illum_core::tonemap::Tonemap;
 
 use super::App;
-use crate::raster::{FLAG_AMBIENT, FLAG_DIFFUSE, FLAG_SHADOWS, FLAG_SPECULAR};
+use crate::raster::{FLAG_AMBIENT, FLAG_DIFFUSE, FLAG_EMISSION, FLAG_MIRROR, FLAG_SHADOWS, FLAG_SPECULAR};
 
 /// Three drag values (and, for colours, a picker); true when changed.
 fn vec3_edit(
@@ -100,6 +100,8 @@ pub(crate) fn controls(app: &mut App, ui: &mut egui::Ui) {
             (FLAG_AMBIENT, "ambient"),
             (FLAG_DIFFUSE, "diffuse"),
             (FLAG_SPECULAR, "specular"),
+            (FLAG_MIRROR, "mirror"),
+            (FLAG_EMISSION, "emission"),
             (FLAG_SHADOWS, "shadows"),
         ] {
             let mut on = app.terms & flag != 0;
@@ -109,6 +111,7 @@ pub(crate) fn controls(app: &mut App, ui: &mut egui::Ui) {
             }
         }
     });
+    ui.small("the terms of the surface seen; mirror: all that mirrors show (the layers of --layers)");
     ui.horizontal(|ui| {
         ui.label("convention");
         let c = &mut app.scene.render.convention;
