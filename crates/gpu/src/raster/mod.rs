@@ -1046,7 +1046,7 @@ impl<'g> Raster<'g> {
 
     /// The additive layers (as `illum render --layers` names them: emission, ambient, diffuse,
     /// specular, mirror), one frame each, and the beauty as their sum.
-    pub fn render_layers(&mut self) -> Result<(Image, Vec<(&'static str, Image)>), GpuError> {
+    pub fn render_layers(&mut self) -> Result<(Image, NamedImages), GpuError> {
         let base = self.frame;
         let keep = base.flags & !FLAGS_TERMS;
         let mut layers = Vec::new();
@@ -1119,6 +1119,9 @@ impl<'g> Raster<'g> {
     }
 }
 
+/// Layers by name.
+pub type NamedImages = Vec<(&'static str, Image)>;
+
 /// The raster engine's additive layers and the flag that draws each alone.
 pub const LAYERS: [(&str, u32); 5] = [
     ("emission", FLAG_EMISSION),
@@ -1139,7 +1142,7 @@ pub struct RasterOutput {
 
 /// Renders the scene's layers on the default adapter: (beauty = their sum, layers, seconds,
 /// adapter).
-pub fn render_layers(scene: &Scene) -> Result<(Image, Vec<(&'static str, Image)>, f64, String), GpuError> {
+pub fn render_layers(scene: &Scene) -> Result<(Image, NamedImages, f64, String), GpuError> {
     let t0 = Instant::now();
     let gpu = Gpu::new()?;
     let oom = gpu.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
