@@ -342,7 +342,13 @@ fn scale_from(bounds: Option<(Vec3, Vec3)>, eye: Vec3) -> f32 {
 }
 
 impl SceneData {
+    /// The scene's data, directional lights with shadow cascades fitted to its camera.
     pub fn new(scene: &Scene) -> SceneData {
+        SceneData::build(scene, true)
+    }
+
+    /// `cascaded = false`: one shadow box per directional light, independent of the camera.
+    pub fn build(scene: &Scene, cascaded: bool) -> SceneData {
         let (w, h) = (scene.render.width, scene.render.height);
         let f = scene.camera.frame(w, h);
         let near = near_plane(scene);
@@ -350,7 +356,7 @@ impl SceneData {
         let materials: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
         let mut lights: Vec<GpuLight> = scene.lights.iter().map(GpuLight::from).collect();
         lights.extend(area_lights(scene));
-        let shadow_views = crate::shadow::shadow_views(scene, &mut lights);
+        let shadow_views = crate::shadow::shadow_views(scene, &mut lights, cascaded);
         let ssao = crate::ssao::params(scene, world_scale(scene));
         let mut prims = Vec::new();
         let mut vertices = Vec::new();
@@ -514,6 +520,10 @@ pub struct Raster<'g> {
     spec: Specialisation,
     /// The scene's finite bounds (near plane and offsets follow the camera).
     bounds: Option<(Vec3, Vec3)>,
+    /// Directional lights have cascades fitted to the camera: redrawn when it moves.
+    cascaded: bool,
+    /// The GPU lights (for the cascades of a moved camera).
+    shadow_lights: Vec<GpuLight>,
     /// The shadow maps depend on the lights and the geometry, not on the camera: they are
     /// drawn again only after a change (`update_scene`, `invalidate_shadows`).
     shadows_dirty: std::cell::Cell<bool>,
@@ -534,7 +544,14 @@ pub struct Raster<'g> {
 }
 
 impl<'g> Raster<'g> {
+    /// The raster engine for `scene` (directional lights with cascaded shadow maps).
     pub fn new(gpu: &'g Gpu, scene: &Scene) -> Result<Raster<'g>, GpuError> {
+        Raster::with_cascades(gpu, scene, true)
+    }
+
+    /// `cascaded = false`: one shadow box per directional light, so that the shadow maps need
+    /// not be drawn again when the camera moves (the viewer's interactive view).
+    pub fn with_cascades(gpu: &'g Gpu, scene: &Scene, cascaded: bool) -> Result<Raster<'g>, GpuError> {
         let device = &gpu.device;
         let (width, height) = (scene.render.width, scene.render.height);
         let max_dim = device.limits().max_texture_dimension_2d;
@@ -551,7 +568,7 @@ impl<'g> Raster<'g> {
                 gpu.msaa_counts, gpu.adapter_name
             )));
         }
-        let data = SceneData::new(scene);
+        let data = SceneData::build(scene, cascaded);
         let max_layers = device.limits().max_texture_array_layers as usize;
         if data.shadow_views.len() > max_layers {
             return Err(GpuError::Unsupported(format!(
@@ -818,6 +835,8 @@ impl<'g> Raster<'g> {
             ssao_params: data.ssao,
             spec,
             bounds: scene.finite_bounds(),
+            cascaded,
+            shadow_lights: data.lights.clone(),
             shadows_dirty: std::cell::Cell::new(true),
             frame: data.frame,
             shadows,
@@ -987,6 +1006,14 @@ impl<'g> Raster<'g> {
         frame.near = near_from(self.bounds, camera.position);
         frame.scale = scale_from(self.bounds, camera.position);
         frame.clip_from_world = clip_from_world(&f, frame.near).to_cols_array_2d();
+        if self.cascaded
+            && self.shadow_lights.iter().any(|l| l.kind == crate::shading::LIGHT_DIRECTIONAL && l.shadow_count > 1)
+        {
+            let mut lights = self.shadow_lights.clone();
+            let views = crate::shadow::shadow_views_in(self.bounds, Some(&f), &mut lights);
+            self.shadows.update_views(&self.gpu.queue, &views);
+            self.shadows_dirty.set(true);
+        }
         frame.origin = f.origin.into();
         frame.tan_half = f.tan_half;
         frame.forward = f.forward.into();
@@ -1000,7 +1027,7 @@ impl<'g> Raster<'g> {
     /// where the change needs a new `Raster` (a different number of lights or shadow-map
     /// layers, different SSAO parameters or another `Specialisation`); nothing changes then.
     pub fn update_scene(&mut self, scene: &Scene) -> bool {
-        let data = SceneData::new(scene);
+        let data = SceneData::build(scene, self.cascaded);
         if data.lights.len() != self.n_lights
             || data.shadow_views.len() != self.shadows.layer_count()
             || data.ssao != self.ssao_params
@@ -1020,6 +1047,7 @@ impl<'g> Raster<'g> {
         }
         self.shadows.update_views(queue, &data.shadow_views);
         self.shadows_dirty.set(true);
+        self.shadow_lights = data.lights.clone();
         self.background = scene.render.background;
         let mut frame = data.frame;
         // The viewer's term toggles stay as they are.

@@ -16,7 +16,19 @@ fn shadow_visibility(light: GpuLight, p: vec3<f32>, ng: vec3<f32>, l: vec3<f32>)
         return 1.0;
     }
     var layer = light.shadow_layer;
-    if light.shadow_count == 6u {
+    if light.kind == LIGHT_DIRECTIONAL && light.shadow_count > 1u {
+        // Cascades, finest first: the first box that holds p (with room for the PCF taps).
+        let last = light.shadow_layer + light.shadow_count - 1u;
+        layer = last;
+        for (var k = light.shadow_layer; k < last; k++) {
+            let c = shadow_views[k].clip_from_world * vec4<f32>(p, 1.0);
+            let m = 1.0 - 4.0 / shadow_views[k].size;
+            if abs(c.x) <= m && abs(c.y) <= m && c.z >= 0.0 && c.z <= 1.0 {
+                layer = k;
+                break;
+            }
+        }
+    } else if light.shadow_count == 6u {
         // Cube faces in the order +X, −X, +Y, −Y, +Z, −Z; the face of the major axis.
         let d = p - light.position;
         let a = abs(d);

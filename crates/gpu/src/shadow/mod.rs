@@ -3,8 +3,9 @@
 //! - spot lights with cutoff ≤ 60°: one perspective view along the axis, half-angle
 //!   cutoff + 2°; wider spots and point lights: a cube of six 92° perspective views (2° of
 //!   overlap so that PCF taps near a face's edge stay inside that face);
-//! - directional lights: one orthographic view fitted to the bounding sphere of the finite
-//!   geometry (half-width R, depth range 2R), so every finite occluder is inside it.
+//! - directional lights: cascades — orthographic views fitted to slices of the camera's view
+//!   (`cascades`), finest first, then one fitted to the bounding sphere of the finite geometry
+//!   (half-width R, depth range 2R), so every finite occluder is inside every box.
 //!
 //! Depth is reverse Z everywhere (1 at the near plane; 0 at infinity or the far plane).
 //! Biases: the receiver is moved along its geometric normal, towards the light, by
@@ -92,9 +93,16 @@ fn cube(position: Vec3, near: f32) -> Vec<GpuShadowView> {
 /// The orthographic box along `direction` around the sphere (c, r): depth 1 at the near face.
 fn ortho(direction: Vec3, c: Vec3, r: f32) -> GpuShadowView {
     let r = r * 1.01 + 1e-4; // margin so the silhouettes of the outermost objects fit
-    let eye = c - direction * r;
+    ortho_box(direction, c, r, r, r)
+}
+
+/// The orthographic box along `direction` of half-width `half` around `c`, reaching `back`
+/// towards the light and `front` away from it (depth 1 at the near face).
+fn ortho_box(direction: Vec3, c: Vec3, half: f32, back: f32, front: f32) -> GpuShadowView {
+    let r = half;
+    let eye = c - direction * back;
     let f = frame_along(eye, direction, r);
-    let depth = 2.0 * r;
+    let depth = back + front;
     // rows: x = right·(p − eye)/r, y = up·(p − eye)/r, z = 1 − forward·(p − eye)/depth, w = 1.
     let rows = [
         (f.right / r).extend(-f.right.dot(eye) / r),
@@ -116,9 +124,77 @@ fn ortho(direction: Vec3, c: Vec3, r: f32) -> GpuShadowView {
     }
 }
 
+/// Cascades of a directional light: `CASCADES − 1` boxes fitted to slices of the camera's view
+/// of the scene (split by the practical scheme, λ = 0.75, between the nearest and farthest
+/// depth of the scene's bounds), finest first, then the box of the whole scene. The lookup
+/// takes the first box that holds the shading point. Each slice box is the bounding sphere of
+/// the slice's frustum corners (no larger than the scene's), its centre snapped to whole texels
+/// in the light's frame so the maps do not shimmer as the camera moves, and it reaches back
+/// over the whole scene towards the light, so every occluder is drawn.
+fn cascades(direction: Vec3, scene: (Vec3, f32), cam: &CameraFrame) -> Vec<GpuShadowView> {
+    let (sc, sr0) = scene;
+    let sr = sr0 * 1.01 + 1e-4;
+    // Depth range of the scene's bounding sphere along the view.
+    let zc = (sc - cam.origin).dot(cam.forward);
+    let z_far = zc + sr;
+    let z_near = (zc - sr).max(1e-3 * z_far);
+    let mut out = Vec::new();
+    if !(z_far > 0.0) || !z_near.is_finite() {
+        return vec![ortho(direction, sc, sr0); CASCADES];
+    }
+    let n = CASCADES - 1;
+    let split = |i: usize| {
+        let t = i as f32 / n as f32;
+        0.75 * z_near * (z_far / z_near).powf(t) + 0.25 * (z_near + (z_far - z_near) * t)
+    };
+    let aspect = cam.width as f32 / cam.height as f32;
+    let frame = frame_along(Vec3::ZERO, direction, 1.0);
+    for i in 0..n {
+        let (z0, z1) = (split(i), split(i + 1));
+        let mut corners = Vec::with_capacity(8);
+        for z in [z0, z1] {
+            let (hx, hy) = (z * cam.tan_half * aspect, z * cam.tan_half);
+            for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
+                corners.push(cam.origin + cam.forward * z + cam.right * (sx * hx) + cam.up * (sy * hy));
+            }
+        }
+        let c = corners.iter().fold(Vec3::ZERO, |a, &p| a + p) / 8.0;
+        let r = corners.iter().map(|p| (*p - c).length()).fold(0.0f32, f32::max) * 1.01;
+        if r >= sr {
+            // The slice is no smaller than the scene: its box is the scene's (the count of
+            // views stays CASCADES, so a moving camera only rewrites them).
+            out.push(ortho(direction, sc, sr0));
+            continue;
+        }
+        // Snap the centre to the texel grid of the light's frame.
+        let texel = 2.0 * r / SHADOW_RES as f32;
+        let snap = |v: Vec3| (c.dot(v) / texel).round() * texel;
+        let c = frame.right * snap(frame.right) + frame.up * snap(frame.up) + frame.forward * c.dot(frame.forward);
+        // Towards the light far enough to hold the whole scene; away from it, the slice.
+        let back = (c - sc).dot(direction) + sr;
+        out.push(ortho_box(direction, c, r, back.max(r), r));
+    }
+    out.push(ortho(direction, sc, sr0));
+    out
+}
+
+/// Orthographic views per directional light: `CASCADES` (the last covers the whole scene).
+pub const CASCADES: usize = 4;
+
 /// The shadow views of all lights; sets each light's `shadow_layer` and `shadow_count`.
-pub fn shadow_views(scene: &Scene, lights: &mut [GpuLight]) -> Vec<GpuShadowView> {
-    let bounds = scene.finite_bounds().map(|(lo, hi)| (0.5 * (lo + hi), 0.5 * (hi - lo).length()));
+/// Directional lights get cascades fitted to the camera's view where `cascaded`, else one box.
+pub fn shadow_views(scene: &Scene, lights: &mut [GpuLight], cascaded: bool) -> Vec<GpuShadowView> {
+    let cam = cascaded.then(|| scene.camera.frame(scene.render.width, scene.render.height));
+    shadow_views_in(scene.finite_bounds(), cam.as_ref(), lights)
+}
+
+/// `shadow_views` from the scene's finite bounds and (for cascades) the camera frame.
+pub fn shadow_views_in(
+    finite_bounds: Option<(Vec3, Vec3)>,
+    cam: Option<&CameraFrame>,
+    lights: &mut [GpuLight],
+) -> Vec<GpuShadowView> {
+    let bounds = finite_bounds.map(|(lo, hi)| (0.5 * (lo + hi), 0.5 * (hi - lo).length()));
     // 1e-4 of the scene's size: occluders nearer a light than that cast no shadow.
     let near = bounds.map(|(_, r)| 1e-4 * r.max(1e-3)).unwrap_or(1e-4);
     let mut views = Vec::new();
@@ -141,9 +217,10 @@ pub fn shadow_views(scene: &Scene, lights: &mut [GpuLight]) -> Vec<GpuShadowView
                     views.extend(cube(position, near));
                 }
             }
-            _ => match bounds {
-                Some((c, r)) => views.push(ortho(direction.normalize(), c, r)),
-                None => continue, // only infinite planes: nothing finite casts a shadow
+            _ => match (bounds, cam) {
+                (Some(b), Some(cam)) => views.extend(cascades(direction.normalize(), b, cam)),
+                (Some((c, r)), None) => views.push(ortho(direction.normalize(), c, r)),
+                (None, _) => continue, // only infinite planes: nothing finite casts a shadow
             },
         }
         gl.shadow_layer = start;

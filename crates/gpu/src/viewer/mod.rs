@@ -294,9 +294,11 @@ impl App {
     }
 
     /// A raster engine, tone mapper and blit target at `size`.
-    fn build_view(&self, size: (u32, u32), samples: u32) -> Result<View, String> {
+    /// The interactive view (`fast`) keeps one shadow box per directional light, so its shadow
+    /// maps stay while the camera moves; the full view has cascades.
+    fn build_view(&self, size: (u32, u32), samples: u32, fast: bool) -> Result<View, String> {
         let scene = self.render_scene(size, samples);
-        let mut raster = Raster::new(self.gpu, &scene).map_err(|e| e.to_string())?;
+        let mut raster = Raster::with_cascades(self.gpu, &scene, !fast).map_err(|e| e.to_string())?;
         let mut f = raster.frame;
         f.flags = (f.flags & !FLAGS_ALL) | self.terms;
         raster.update_frame(f);
@@ -320,7 +322,7 @@ impl App {
         };
         if stale {
             *slot = None;
-            let v = self.build_view(size, samples)?;
+            let v = self.build_view(size, samples, fast)?;
             if fast {
                 self.fast = Some(v);
             } else {
@@ -338,7 +340,7 @@ impl App {
         if v.pending.scene {
             if !v.raster.update_scene(scene.as_ref().ok_or("no scene")?) {
                 // Another number of lights or shadow layers, or another specialisation.
-                let nv = self.build_view(size, samples)?;
+                let nv = self.build_view(size, samples, fast)?;
                 if fast {
                     self.fast = Some(nv);
                 } else {
