@@ -139,7 +139,7 @@ fn cascades(direction: Vec3, scene: (Vec3, f32), cam: &CameraFrame) -> Vec<GpuSh
     let z_far = zc + sr;
     let z_near = (zc - sr).max(1e-3 * z_far);
     let mut out = Vec::new();
-    if !(z_far > 0.0) || !z_near.is_finite() {
+    if z_far.is_nan() || z_far <= 0.0 || !z_near.is_finite() {
         return vec![ortho(direction, sc, sr0); CASCADES];
     }
     let n = CASCADES - 1;
