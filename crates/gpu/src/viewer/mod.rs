@@ -680,7 +680,11 @@ impl eframe::App for App {
             self.start_trace(&ctx);
         }
 
-        egui::Panel::left("controls").resizable(false).exact_size(PANEL_WIDTH).show(ui, |ui| {
+        // The panel's background is the frame's clear colour (`clear_color`): a filled
+        // rectangle of its size would cost a software rasteriser a textured, blended fragment
+        // per pixel.
+        let panel_frame = egui::Frame::side_top_panel(&ctx.global_style()).fill(egui::Color32::TRANSPARENT);
+        egui::Panel::left("controls").resizable(false).exact_size(PANEL_WIDTH).frame(panel_frame).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| panel::controls(self, ui));
         });
 
@@ -776,6 +780,10 @@ impl eframe::App for App {
         if self.opts.orbit || self.trace.is_some() {
             ctx.request_repaint();
         }
+    }
+
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
     }
 
     fn on_exit(&mut self) {

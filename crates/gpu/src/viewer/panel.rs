@@ -124,7 +124,7 @@ pub(crate) fn controls(app: &mut App, ui: &mut egui::Ui) {
     });
 
     // ---- image ---------------------------------------------------------------------------
-    egui::CollapsingHeader::new("Image").default_open(true).show(ui, |ui| {
+    egui::CollapsingHeader::new("Image").default_open(false).show(ui, |ui| {
         let r = &mut app.scene.render;
         if ui.add(egui::Slider::new(&mut r.exposure, -8.0..=8.0).text("exposure (EV)")).changed() {
             app.changes.redraw = true;
