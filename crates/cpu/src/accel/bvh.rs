@@ -1,4 +1,5 @@
-//! Binned-SAH BVH2 over a triangle soup, with watertight traversal.
+//! Binned-SAH BVH over a triangle soup, collapsed to 8-wide nodes, with watertight
+//! traversal.
 //!
 //! Build: binned SAH (Wald 2007, "On fast Construction of SAH-based Bounding
 //! Volume Hierarchies") with [`BINS`] bins on all three axes per node; the
@@ -6,29 +7,37 @@
 //! leaf. Subtrees above [`PAR_MIN`] triangles are built in parallel with
 //! `rayon::join`; the result is deterministic (independent of thread count)
 //! because each parallel branch builds into its own node chunk and the
-//! chunks are stitched together in a fixed order afterwards.
+//! chunks are stitched together in a fixed order afterwards. The binary tree
+//! is then collapsed into 8-wide nodes (Wald et al. 2008, "Getting Rid of
+//! Packets"; Embree's BVH8): each wide node takes a binary node's children
+//! and repeatedly opens the interior child of largest surface area until it
+//! has eight. That cuts the chain of dependent node fetches per ray, which is
+//! what bounds single-ray traversal, by about 3x.
 //!
-//! Layout: a flat array of 64-byte, cache-line-aligned sibling pairs (two
-//! 32-byte nodes; a parent's children are always adjacent and loaded
-//! together), stored struct-of-arrays so one 4-lane SIMD operation per axis
-//! slab-tests both children. Pairs are in depth-first order. Triangles are
-//! reordered into leaf order and stored as raw vertices plus input index
-//! (40 bytes), which is what the watertight test in [`super::triangle`]
-//! consumes and all a hit needs to touch.
+//! Layout ([`super::wide`]): 256-byte nodes with the eight child boxes
+//! struct-of-arrays, depth-first; leaf triangles reordered into leaf order in
+//! blocks of four, raw vertices struct-of-arrays plus input index.
 //!
-//! Traversal: ordered (nearer child first), fixed-size stack, no allocation.
-//! Box tests are conservative in the spirit of Ize 2013 ("Robust BVH Ray
-//! Traversal"), but instead of only scaling `t_far` every box is padded per
-//! ray by an absolute margin proportional to the distance from the origin to
-//! the scene. That margin bounds both the slab test's own rounding and the
-//! few-ulp perturbation the watertight triangle test applies to vertices when
-//! it shears them into ray space: a triangle that test reports as hit is
-//! always inside a box the traversal visits, so no ray leaks through a
-//! shared edge that happens to lie on a box face.
+//! Traversal: one slab test of all eight children (AVX2 where the CPU has it,
+//! picked once at build time, else two 4-lane halves; bit-identical), hit
+//! children visited nearest first (closest hit) or in slot order (any hit,
+//! which stops at the first hit), fixed-size stack, no allocation. Leaves run
+//! the watertight test on four triangles at once. Box tests are conservative
+//! in the spirit of Ize 2013 ("Robust BVH Ray Traversal"), but instead of
+//! only scaling `t_far` every box is padded per ray by an absolute margin
+//! proportional to the distance from the origin to the scene. That margin
+//! bounds both the slab test's own rounding and the few-ulp perturbation the
+//! watertight triangle test applies to vertices when it shears them into ray
+//! space: a triangle that test reports as hit is always inside a box the
+//! traversal visits, so no ray leaks through a shared edge that happens to
+//! lie on a box face.
+
+use std::mem::MaybeUninit;
 
 use super::triangle::{self, Hit, RaySpace, TriVerts};
+use super::wide::{Node8, TravRay, Tri4, WIDTH};
 use super::{Ray, TriHit};
-use glam::{Vec3, Vec3A, Vec4, Vec4Swizzles};
+use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
 /// SAH bins per axis. Wald 2007 found 16 close to a full sweep; on the
@@ -48,8 +57,10 @@ const PAR_MIN: usize = 4096;
 /// adversarial input (e.g. exponentially spaced triangles), which bounds
 /// the traversal stack.
 const SAH_DEPTH: u32 = 64;
-/// Traversal stack entries: one per level at most, SAH_DEPTH + 32 < 128.
+/// Tree depth bound, SAH_DEPTH + 32 < 128 (a wide node is at least one binary level).
 const STACK: usize = 128;
+/// Traversal stack entries: a visit pushes at most WIDTH - 1 siblings per level.
+const STACK8: usize = (WIDTH - 1) * STACK + WIDTH;
 /// SAH cost constants: relative cost of one node visit and one triangle
 /// test (the standard 1:1 used for comparison with other builders).
 const C_TRAV: f32 = 1.0;
@@ -63,9 +74,8 @@ const C_ISECT: f32 = 1.0;
 /// the origin distance.)
 const PAD_ULPS: f32 = 16.0;
 
-/// One BVH node in array-of-structs form, as the builder produces it and as
-/// [`NodePair::node`] unpacks it. `n == 0`: interior, children are
-/// `pairs[a]`. `n > 0`: leaf holding `tris[a..a + n]`.
+/// One binary BVH node, as the builder produces it. `n == 0`: interior,
+/// children are `pairs[a]`. `n > 0`: leaf holding `refs[a..a + n]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]
 struct Node {
@@ -92,66 +102,69 @@ const _: () = assert!(std::mem::size_of::<Node>() == 32);
 /// Sibling pair in the builder's layout.
 type BuildPair = [Node; 2];
 
-/// Two sibling nodes (32 bytes each) in the traversal layout: one cache
-/// line, struct-of-arrays so a single 4-lane operation computes the slab
-/// distances of both boxes on one axis.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(64))]
-struct NodePair {
-    /// Per axis: `[child 0 min, child 1 min, child 0 max, child 1 max]`.
-    axes: [Vec4; 3],
-    /// `[a, n]` of child 0, then of child 1 (meaning as in [`Node`]).
-    meta: [u32; 4],
+/// The box-test instruction set a tree traverses with. Every choice gives bit-identical
+/// results (see [`super::wide`]); [`Bvh::build`] picks the fastest the CPU has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// 4-lane box tests (SSE2 on x86-64, scalar code elsewhere).
+    Baseline,
+    /// 8-lane AVX2 box tests (x86-64 only, detected at run time).
+    Avx2,
 }
 
-const _: () = assert!(std::mem::size_of::<NodePair>() == 64);
-
-impl NodePair {
-    fn pack([c0, c1]: BuildPair) -> Self {
-        NodePair {
-            axes: std::array::from_fn(|i| Vec4::new(c0.min[i], c1.min[i], c0.max[i], c1.max[i])),
-            meta: [c0.a, c0.n, c1.a, c1.n],
+impl Isa {
+    /// The instruction sets this CPU can run, `Baseline` first.
+    pub fn available() -> Vec<Isa> {
+        let mut v = vec![Isa::Baseline];
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            v.push(Isa::Avx2);
         }
+        v
     }
-
-    fn node(&self, side: usize) -> Node {
-        let lane = |v: Vec4, k: usize| v.to_array()[k];
-        Node {
-            min: std::array::from_fn(|i| lane(self.axes[i], side)),
-            a: self.meta[2 * side],
-            max: std::array::from_fn(|i| lane(self.axes[i], 2 + side)),
-            n: self.meta[2 * side + 1],
-        }
-    }
-}
-
-/// A triangle in leaf order: raw vertices (what the watertight test needs)
-/// plus its input index, so reporting a hit touches no other array.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C)]
-struct TriRec {
-    v: TriVerts,
-    prim: u32,
 }
 
 /// Bounding volume hierarchy over triangles; see the module docs.
 pub struct Bvh {
-    /// `pairs[0]` holds the root as child 0 and an empty box (never hit) as
-    /// child 1, so traversal starts like any interior node and the root box
-    /// goes through the same pair test as every other box.
-    pairs: Vec<NodePair>,
-    /// Triangles in leaf order.
-    tris: Vec<TriRec>,
+    /// `nodes[0]` is the root; its children are the top of the binary tree.
+    nodes: Vec<Node8>,
+    /// Triangles in leaf order, four per block.
+    blocks: Vec<Tri4>,
+    /// Box of all stored triangles (sizes the per-ray box padding).
+    bounds: ([f32; 3], [f32; 3]),
+    isa: Isa,
     input_count: usize,
+    tri_count: usize,
     node_count: usize,
 }
 
-/// Traversal stack entry: a node to visit and its entry distance.
+/// Traversal stack entry: a node or leaf to visit (as in [`Node8`]: `n == 0` an interior
+/// node `a`, else a leaf of `n` triangles from block `a`) and its entry distance; `a` and `n`
+/// packed into one word (8 bytes an entry, so the stack stays small).
 #[derive(Clone, Copy)]
 struct Entry {
-    a: u32,
-    n: u32,
+    r: u32,
     t: f32,
+}
+
+/// Bits of [`Entry::r`] for `a`; `n <= MAX_LEAF < 16` takes the top four.
+const REF_BITS: u32 = 28;
+
+impl Entry {
+    #[inline(always)]
+    fn new(a: u32, n: u32, t: f32) -> Self {
+        Entry { r: a | n << REF_BITS, t }
+    }
+
+    #[inline(always)]
+    fn a(self) -> u32 {
+        self.r & ((1 << REF_BITS) - 1)
+    }
+
+    #[inline(always)]
+    fn n(self) -> u32 {
+        self.r >> REF_BITS
+    }
 }
 
 impl Bvh {
@@ -163,6 +176,7 @@ impl Bvh {
     /// If `tris.len()` does not fit in `u32` (prim ids are `u32`).
     pub fn build(tris: &[[Vec3; 3]]) -> Bvh {
         assert!(u32::try_from(tris.len()).is_ok(), "Bvh::build: more than u32::MAX triangles");
+        let isa = *Isa::available().last().unwrap_or(&Isa::Baseline);
         let mut refs: Vec<PrimRef> = tris
             .par_iter()
             .enumerate()
@@ -174,9 +188,12 @@ impl Bvh {
 
         if refs.is_empty() {
             return Bvh {
-                pairs: vec![NodePair::pack([Node::EMPTY; 2])],
-                tris: Vec::new(),
+                nodes: vec![Node8::EMPTY],
+                blocks: Vec::new(),
+                bounds: ([0.0; 3], [0.0; 3]),
+                isa,
                 input_count: tris.len(),
+                tri_count: 0,
                 node_count: 0,
             };
         }
@@ -202,148 +219,202 @@ impl Bvh {
         let (root, sub) = build_par(&mut refs, 0, &bounds, &cbounds, 0, &ctx);
         let mut build_pairs = vec![[Node::EMPTY; 2]];
         let root = flatten(root, sub, &mut build_pairs);
-        build_pairs[0][0] = root;
-        let node_count = 1 + 2 * (build_pairs.len() - 1);
 
-        let pairs = build_pairs.par_iter().map(|&p| NodePair::pack(p)).collect();
-        let leaf_tris = refs.par_iter().map(|r| TriRec { v: verts(&tris[r.idx() as usize]), prim: r.idx() }).collect();
-        Bvh { pairs, tris: leaf_tris, input_count: tris.len(), node_count }
+        let mut c =
+            Collapse { pairs: &build_pairs, refs: &refs, tris, nodes: Vec::new(), blocks: Vec::new(), leaves: 0 };
+        c.node(&[root]);
+        let (nodes, blocks, leaves) = (c.nodes, c.blocks, c.leaves);
+        // Stack entries pack node and block indices into REF_BITS bits (2^28 blocks: 1G
+        // triangles).
+        assert!(nodes.len().max(blocks.len()) < 1 << REF_BITS, "Bvh::build: too many triangles for 28-bit refs");
+        let node_count = nodes.len() + leaves;
+        Bvh {
+            nodes,
+            blocks,
+            bounds: (bounds.min.to_array(), bounds.max.to_array()),
+            isa,
+            input_count: tris.len(),
+            tri_count: refs.len(),
+            node_count,
+        }
+    }
+
+    /// The instruction set traversal uses.
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// Traverses with `isa` from now on (for tests and measurements: results are identical).
+    ///
+    /// # Panics
+    /// If the CPU lacks `isa`.
+    pub fn set_isa(&mut self, isa: Isa) {
+        assert!(Isa::available().contains(&isa), "{isa:?} is not available on this CPU");
+        self.isa = isa;
     }
 
     /// Closest hit with `t_min < t < t_max` (in units of `ray.dir`).
+    #[inline]
     pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<TriHit> {
-        let (slot, h) = self.dispatch::<false>(ray, t_min, t_max)?;
-        Some(TriHit { t: h.t, prim: self.tris[slot as usize].prim, u: h.u, v: h.v })
+        self.intersect_isa(self.isa, ray, t_min, t_max)
+    }
+
+    /// [`Bvh::intersect`] on the instruction set `isa` (for tests: every ISA agrees).
+    #[doc(hidden)]
+    #[inline]
+    pub fn intersect_isa(&self, isa: Isa, ray: &Ray, t_min: f32, t_max: f32) -> Option<TriHit> {
+        let (slot, h) = self.dispatch::<false>(isa, ray, t_min, t_max)?;
+        let prim = self.blocks[slot as usize / 4].prim[slot as usize % 4];
+        Some(TriHit { t: h.t, prim, u: h.u, v: h.v })
     }
 
     /// Whether anything is hit with `t_min < t < t_max`; stops at the first
     /// hit found.
+    #[inline]
     pub fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
-        self.dispatch::<true>(ray, t_min, t_max).is_some()
+        self.occluded_isa(self.isa, ray, t_min, t_max)
+    }
+
+    /// [`Bvh::occluded`] on the instruction set `isa`.
+    #[doc(hidden)]
+    #[inline]
+    pub fn occluded_isa(&self, isa: Isa, ray: &Ray, t_min: f32, t_max: f32) -> bool {
+        self.dispatch::<true>(isa, ray, t_min, t_max).is_some()
     }
 
     /// SAH cost with traversal and intersection cost 1, relative to the root
-    /// surface area: sum over interior nodes of `A/A_root * C_TRAV` plus over
+    /// surface area: sum over wide nodes of `A/A_root * C_TRAV` plus over
     /// leaves of `A/A_root * n * C_ISECT`. Computed in f64 so tiny and huge
     /// scenes give the same number. 0 for an empty tree.
     pub fn sah_cost(&self) -> f32 {
-        if self.tris.is_empty() {
+        if self.tri_count == 0 {
             return 0.0;
         }
-        let root = self.pairs[0].node(0);
-        let root_area = half_area_f64(&root);
+        let root_area = half_area_f64(self.bounds);
         if root_area <= 0.0 {
             // Unreachable for non-degenerate triangles, which always span a
             // box of positive area; kept so this never divides by zero.
-            return self.tris.len() as f32 * C_ISECT;
+            return self.tri_count as f32 * C_ISECT;
         }
-        let mut cost = 0.0f64;
-        let mut stack = vec![root];
-        while let Some(node) = stack.pop() {
-            let rel = half_area_f64(&node) / root_area;
-            if node.is_leaf() {
-                cost += rel * f64::from(node.n) * f64::from(C_ISECT);
-            } else {
-                cost += rel * f64::from(C_TRAV);
-                let p = &self.pairs[node.a as usize];
-                stack.extend([p.node(0), p.node(1)]);
+        let mut cost = f64::from(C_TRAV);
+        let mut stack = vec![0usize];
+        while let Some(i) = stack.pop() {
+            let node = &self.nodes[i];
+            for k in (0..WIDTH).filter(|&k| node.b[0][0][k] != f32::INFINITY) {
+                let rel = half_area_f64(node.child_box(k)) / root_area;
+                match node.count[k] {
+                    0 => {
+                        cost += rel * f64::from(C_TRAV);
+                        stack.push(node.child[k] as usize);
+                    }
+                    n => cost += rel * f64::from(n) * f64::from(C_ISECT),
+                }
             }
         }
         cost as f32
     }
 
-    /// Number of tree nodes (interior + leaves); 0 for an empty tree.
+    /// Number of tree nodes (wide interior nodes + leaves); 0 for an empty tree.
     pub fn node_count(&self) -> usize {
         self.node_count
     }
 
-    /// Bytes held by nodes (including the root pair's empty slot) and the
-    /// leaf-ordered triangle records (vertices + prim id).
+    /// Bytes held by nodes and the leaf-ordered triangle blocks (vertices + prim ids).
     pub fn bytes(&self) -> usize {
-        self.pairs.len() * std::mem::size_of::<NodePair>() + self.tris.len() * std::mem::size_of::<TriRec>()
+        self.nodes.len() * std::mem::size_of::<Node8>() + self.blocks.len() * std::mem::size_of::<Tri4>()
     }
 
     /// Triangles stored in the tree (input minus degenerate ones).
     pub fn triangle_count(&self) -> usize {
-        self.tris.len()
+        self.tri_count
     }
 
     /// Checks structural invariants: every stored triangle is reachable
     /// exactly once and its prim id is a distinct input index; every node
-    /// pair is referenced exactly once; boxes are finite and ordered; every
-    /// child box lies inside its parent box; every triangle lies inside its
-    /// leaf box; leaf sizes and depth stay within the traversal's limits.
+    /// and block is referenced exactly once; used child slots come first and
+    /// have finite, ordered boxes, unused ones are empty; every child box lies
+    /// inside its parent box; every triangle lies inside its leaf box; leaf
+    /// sizes and depth stay within the traversal's limits.
     pub fn validate(&self) -> Result<(), String> {
-        let n_tris = self.tris.len();
-        if self.pairs[0].node(1) != Node::EMPTY {
-            return Err("root pair's spare slot is not an empty box".into());
-        }
-        if n_tris == 0 {
-            return if self.pairs.len() == 1 && self.node_count == 0 {
+        if self.tri_count == 0 {
+            return if self.nodes == [Node8::EMPTY] && self.blocks.is_empty() && self.node_count == 0 {
                 Ok(())
             } else {
                 Err("empty tree with nodes".into())
             };
         }
-        let mut slot_seen = vec![false; n_tris];
         let mut prim_seen = vec![false; self.input_count];
-        let mut pair_seen = vec![false; self.pairs.len()];
-        let mut visited = 0usize;
-        let mut stack = vec![(self.pairs[0].node(0), 1usize)];
-        while let Some((node, depth)) = stack.pop() {
-            visited += 1;
+        let mut block_seen = vec![false; self.blocks.len()];
+        let mut node_seen = vec![false; self.nodes.len()];
+        node_seen[0] = true;
+        let (mut leaves, mut stored) = (0usize, 0usize);
+        // (node, its box as its parent stores it, depth)
+        let mut stack = vec![(0usize, self.bounds, 1usize)];
+        while let Some((i, (pmin, pmax), depth)) = stack.pop() {
             if depth > STACK {
-                return Err(format!("depth {depth} exceeds traversal stack {STACK}"));
+                return Err(format!("depth {depth} exceeds traversal stack bound {STACK}"));
             }
-            for i in 0..3 {
-                if !(node.min[i].is_finite() && node.max[i].is_finite() && node.min[i] <= node.max[i]) {
-                    return Err(format!("bad box {node:?}"));
+            let node = &self.nodes[i];
+            let used = (0..WIDTH).take_while(|&k| node.b[0][0][k] != f32::INFINITY).count();
+            if used == 0 {
+                return Err(format!("node {i} has no children"));
+            }
+            for k in used..WIDTH {
+                let (mn, mx) = node.child_box(k);
+                if mn != [f32::INFINITY; 3] || mx != [f32::NEG_INFINITY; 3] || node.child[k] != 0 || node.count[k] != 0
+                {
+                    return Err(format!("node {i} slot {k}: unused slot not empty"));
                 }
             }
-            if node.is_leaf() {
-                let (a, n) = (node.a as usize, node.n as usize);
-                if n > MAX_LEAF || a + n > n_tris {
-                    return Err(format!("bad leaf range {a}+{n} of {n_tris}"));
+            for k in 0..used {
+                let (mn, mx) = node.child_box(k);
+                if !(0..3).all(|a| mn[a].is_finite() && mx[a].is_finite() && mn[a] <= mx[a]) {
+                    return Err(format!("node {i} slot {k}: bad box {mn:?} {mx:?}"));
                 }
-                let leaf = slot_seen[a..a + n].iter_mut().zip(&self.tris[a..a + n]);
-                for (k, (seen, rec)) in leaf.enumerate() {
-                    if std::mem::replace(seen, true) {
-                        return Err(format!("triangle slot {} reachable twice", a + k));
+                if (0..3).any(|a| mn[a] < pmin[a] || mx[a] > pmax[a]) {
+                    return Err(format!("node {i} slot {k}: box outside parent"));
+                }
+                let (a, n) = (node.child[k] as usize, node.count[k] as usize);
+                if n == 0 {
+                    if a == 0 || a >= self.nodes.len() || std::mem::replace(&mut node_seen[a], true) {
+                        return Err(format!("node {i} slot {k}: child node {a} out of range or shared"));
                     }
-                    let prim = rec.prim as usize;
+                    stack.push((a, (mn, mx), depth + 1));
+                    continue;
+                }
+                leaves += 1;
+                stored += n;
+                let nb = n.div_ceil(4);
+                if n > MAX_LEAF || a + nb > self.blocks.len() {
+                    return Err(format!("bad leaf: {n} triangles from block {a} of {}", self.blocks.len()));
+                }
+                for (b, seen) in block_seen[a..a + nb].iter_mut().enumerate() {
+                    if std::mem::replace(seen, true) {
+                        return Err(format!("block {} reachable twice", a + b));
+                    }
+                }
+                for s in 0..n {
+                    let blk = &self.blocks[a + s / 4];
+                    let prim = blk.prim[s % 4] as usize;
                     if prim >= self.input_count || std::mem::replace(&mut prim_seen[prim], true) {
                         return Err(format!("prim {prim} out of range or stored twice"));
                     }
-                    for p in &rec.v {
-                        if (0..3).any(|i| p[i] < node.min[i] || p[i] > node.max[i]) {
-                            return Err(format!("triangle {prim} vertex {p:?} outside leaf {node:?}"));
+                    for p in &blk.lane(s % 4) {
+                        if (0..3).any(|a| p[a] < mn[a] || p[a] > mx[a]) {
+                            return Err(format!("triangle {prim} vertex {p:?} outside leaf {mn:?} {mx:?}"));
                         }
                     }
                 }
-            } else {
-                let p = node.a as usize;
-                if p == 0 || p >= self.pairs.len() {
-                    return Err(format!("child pair index {p} out of range"));
-                }
-                if std::mem::replace(&mut pair_seen[p], true) {
-                    return Err(format!("pair {p} referenced twice"));
-                }
-                for child in [self.pairs[p].node(0), self.pairs[p].node(1)] {
-                    if (0..3).any(|i| child.min[i] < node.min[i] || child.max[i] > node.max[i]) {
-                        return Err(format!("child {child:?} outside parent {node:?}"));
-                    }
-                    stack.push((child, depth + 1));
-                }
             }
         }
-        if let Some(slot) = slot_seen.iter().position(|s| !s) {
-            return Err(format!("triangle slot {slot} unreachable"));
+        if let Some(b) = block_seen.iter().position(|s| !s) {
+            return Err(format!("block {b} unreachable"));
         }
-        if let Some(p) = pair_seen.iter().skip(1).position(|s| !s) {
-            return Err(format!("pair {} unreachable", p + 1));
+        if let Some(n) = node_seen.iter().position(|s| !s) {
+            return Err(format!("node {n} unreachable"));
         }
-        if visited != self.node_count {
-            return Err(format!("visited {visited} nodes, node_count {}", self.node_count));
+        if stored != self.tri_count || leaves + self.nodes.len() != self.node_count {
+            return Err(format!("{stored} triangles / {leaves} leaves reachable, counts say {}", self.tri_count));
         }
         Ok(())
     }
@@ -352,25 +423,66 @@ impl Bvh {
     /// component (a zero or denormal direction component) need the NaN
     /// guard in the slab test; all other rays skip it.
     #[inline(always)]
-    fn dispatch<const ANY: bool>(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(u32, Hit)> {
-        if self.tris.is_empty() || t_min.is_nan() || t_max.is_nan() || t_min >= t_max {
+    fn dispatch<const ANY: bool>(&self, isa: Isa, ray: &Ray, t_min: f32, t_max: f32) -> Option<(u32, Hit)> {
+        if self.tri_count == 0 || t_min.is_nan() || t_max.is_nan() || t_min >= t_max {
             return None;
         }
-        let o = ray.origin.to_array();
-        let d = ray.dir.to_array();
-        let rs = RaySpace::new(o, d)?;
-        let tr = TravRay::new(o, d, &self.pairs[0].node(0));
-        if tr.needs_nan_guard {
-            self.traverse::<ANY, true>(&rs, &tr, t_min, t_max)
-        } else {
-            self.traverse::<ANY, false>(&rs, &tr, t_min, t_max)
+        let (o, d) = (Vec3A::from(ray.origin), Vec3A::from(ray.dir));
+        let inv = Vec3A::ONE / d;
+        let rs = RaySpace::with_inv(o, d, inv)?;
+        // Upper bound on |x - o| per axis for every vertex and box plane.
+        let (lo, hi) = (Vec3A::from_array(self.bounds.0), Vec3A::from_array(self.bounds.1));
+        let dist = (lo - o).abs().max((hi - o).abs()).max_element();
+        let tr = TravRay::with_inv(o, d, inv, PAD_ULPS * f32::EPSILON * dist);
+        match (isa, tr.needs_nan_guard) {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
+            (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe {
+                self.traverse_avx2::<ANY, false>(&rs, &tr, t_min, t_max)
+            },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe {
+                self.traverse_avx2::<ANY, true>(&rs, &tr, t_min, t_max)
+            },
+            (_, false) => self.traverse_baseline::<ANY, false>(&rs, &tr, t_min, t_max),
+            (_, true) => self.traverse_baseline::<ANY, true>(&rs, &tr, t_min, t_max),
         }
     }
 
+    /// The traversal compiled for the target's baseline ISA; not inlined, so that the
+    /// setup above inlines into callers without the whole traversal.
+    #[inline(never)]
+    fn traverse_baseline<const ANY: bool, const GUARD: bool>(
+        &self,
+        rs: &RaySpace,
+        tr: &TravRay,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<(u32, Hit)> {
+        self.traverse::<ANY, GUARD, false>(rs, tr, t_min, t_max)
+    }
+
+    /// The traversal compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    unsafe fn traverse_avx2<const ANY: bool, const GUARD: bool>(
+        &self,
+        rs: &RaySpace,
+        tr: &TravRay,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<(u32, Hit)> {
+        self.traverse::<ANY, GUARD, true>(rs, tr, t_min, t_max)
+    }
+
     /// Shared closest-hit / any-hit traversal. Returns the leaf-order slot
-    /// of the hit triangle.
+    /// (block * 4 + lane) of the hit triangle.
     #[inline(always)]
-    fn traverse<const ANY: bool, const GUARD: bool>(
+    fn traverse<const ANY: bool, const GUARD: bool, const AVX2: bool>(
         &self,
         rs: &RaySpace,
         tr: &TravRay,
@@ -379,56 +491,83 @@ impl Bvh {
     ) -> Option<(u32, Hit)> {
         let mut best = None;
         let mut t_hi = t_max;
-        let mut stack = [Entry { a: 0, n: 0, t: 0.0 }; STACK];
+        let mut stack = [MaybeUninit::<Entry>::uninit(); STACK8];
         let mut sp = 0usize;
-        // Start as an interior node whose children are pair 0 (the root and
-        // an empty box), so the root box is tested like any other.
-        let (mut a, mut n) = (0u32, 0u32);
+        let mut cur = Entry::new(0, 0, t_min);
         loop {
-            if n == 0 {
-                let p = &self.pairs[a as usize];
-                let (mask, tn0, tn1) = tr.test_pair::<GUARD>(p, t_min, t_hi);
-                match mask {
-                    0 => {}
-                    1 => {
-                        (a, n) = (p.meta[0], p.meta[1]);
+            if cur.n() == 0 {
+                let node = &self.nodes[cur.a() as usize];
+                let (mask, tn) = test8::<GUARD, AVX2>(tr, node, t_min, t_hi);
+                if mask != 0 {
+                    let k = mask.trailing_zeros() as usize;
+                    if mask & (mask - 1) == 0 {
+                        cur = Entry::new(node.child[k], node.count[k], tn[k]);
                         continue;
                     }
-                    2 => {
-                        (a, n) = (p.meta[2], p.meta[3]);
-                        continue;
-                    }
-                    _ => {
-                        let (near, far, t_far) = if tn0 <= tn1 { (0, 2, tn1) } else { (2, 0, tn0) };
-                        stack[sp] = Entry { a: p.meta[far], n: p.meta[far + 1], t: t_far };
+                    // Several children: push them all, nearest on top (closest hit), and
+                    // continue with the top one.
+                    let base = sp;
+                    let mut m = mask;
+                    while m != 0 {
+                        let k = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let e = Entry::new(node.child[k], node.count[k], tn[k]);
+                        if ANY {
+                            stack[sp].write(e);
+                        } else {
+                            // Insertion into stack[base..sp], kept in decreasing t.
+                            let mut j = sp;
+                            // SAFETY: entries base..sp were written above.
+                            while j > base && unsafe { stack[j - 1].assume_init() }.t < e.t {
+                                stack[j] = stack[j - 1];
+                                j -= 1;
+                            }
+                            stack[j].write(e);
+                        }
                         sp += 1;
-                        (a, n) = (p.meta[near], p.meta[near + 1]);
-                        continue;
                     }
+                    sp -= 1;
+                    // SAFETY: sp < the number of entries written.
+                    cur = unsafe { stack[sp].assume_init() };
+                    continue;
                 }
             } else {
-                let first = a as usize;
-                let leaf = &self.tris[first..first + n as usize];
-                for (k, tri) in leaf.iter().enumerate() {
-                    if let Some(h) = triangle::intersect(rs, &tri.v, t_min, t_hi) {
-                        let slot = (first + k) as u32;
-                        if ANY {
-                            return Some((slot, h));
+                let first = cur.a() as usize;
+                let n = cur.n() as usize;
+                for b in 0..n.div_ceil(4) {
+                    let blk = &self.blocks[first + b];
+                    let valid = if n - 4 * b >= 4 { 0xF } else { (1u32 << (n - 4 * b)) - 1 };
+                    let c = blk.candidates(rs, valid, t_min, t_hi);
+                    let mut m = c.fast | c.slow;
+                    while m != 0 {
+                        let k = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let h = if c.fast & (1 << k) != 0 {
+                            (c.t[k] < t_hi).then_some(Hit { t: c.t[k], u: c.u[k], v: c.v[k] })
+                        } else {
+                            triangle::intersect(rs, &blk.lane(k), t_min, t_hi)
+                        };
+                        if let Some(h) = h {
+                            let slot = ((first + b) * 4 + k) as u32;
+                            if ANY {
+                                return Some((slot, h));
+                            }
+                            t_hi = h.t;
+                            best = Some((slot, h));
                         }
-                        t_hi = h.t;
-                        best = Some((slot, h));
                     }
                 }
             }
-            // Pop the next far child that can still hold a closer hit.
+            // Pop the next child that can still hold a closer hit.
             loop {
                 if sp == 0 {
                     return best;
                 }
                 sp -= 1;
-                let e = stack[sp];
+                // SAFETY: every entry below sp was written before sp passed it.
+                let e = unsafe { stack[sp].assume_init() };
                 if e.t <= t_hi {
-                    (a, n) = (e.a, e.n);
+                    cur = e;
                     break;
                 }
             }
@@ -436,78 +575,81 @@ impl Bvh {
     }
 }
 
+/// The eight-child slab test on the instruction set `AVX2` names.
+#[inline(always)]
+fn test8<const GUARD: bool, const AVX2: bool>(tr: &TravRay, n: &Node8, t_min: f32, t_max: f32) -> (u32, [f32; WIDTH]) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: AVX2 = true is only instantiated inside `traverse_avx2`, which runs only
+        // where the CPU has AVX2.
+        return unsafe { tr.test8_avx2::<GUARD>(n, t_min, t_max) };
+    }
+    tr.test8::<GUARD>(n, t_min, t_max)
+}
+
+/// Collapses the binary tree into wide nodes and leaf blocks, depth first.
+struct Collapse<'a> {
+    pairs: &'a [BuildPair],
+    refs: &'a [PrimRef],
+    tris: &'a [[Vec3; 3]],
+    nodes: Vec<Node8>,
+    blocks: Vec<Tri4>,
+    leaves: usize,
+}
+
+impl Collapse<'_> {
+    /// Emits a wide node over `kids` (binary nodes), first opening the interior kid of
+    /// largest area until there are [`WIDTH`]; returns its index.
+    fn node(&mut self, kids: &[Node]) -> u32 {
+        let mut kids = kids.to_vec();
+        while kids.len() < WIDTH {
+            let open = (0..kids.len()).filter(|&k| !kids[k].is_leaf()).max_by(|&a, &b| {
+                half_area_f64((kids[a].min, kids[a].max)).total_cmp(&half_area_f64((kids[b].min, kids[b].max)))
+            });
+            let Some(k) = open else { break };
+            let [l, r] = self.pairs[kids[k].a as usize];
+            kids[k] = l;
+            kids.push(r);
+        }
+        let idx = self.nodes.len();
+        self.nodes.push(Node8::EMPTY);
+        let mut out = Node8::EMPTY;
+        for (k, c) in kids.iter().enumerate() {
+            let child = if c.is_leaf() {
+                self.leaf(c)
+            } else {
+                let [l, r] = self.pairs[c.a as usize];
+                self.node(&[l, r])
+            };
+            out.set_child(k, c.min, c.max, child, c.n);
+        }
+        self.nodes[idx] = out;
+        idx as u32
+    }
+
+    /// Emits the blocks of a binary leaf; returns the first one's index.
+    fn leaf(&mut self, n: &Node) -> u32 {
+        self.leaves += 1;
+        let first = self.blocks.len();
+        for chunk in self.refs[n.a as usize..(n.a + n.n) as usize].chunks(4) {
+            let lane = |k: usize| chunk[k.min(chunk.len() - 1)].idx();
+            let t: [TriVerts; 4] = std::array::from_fn(|k| verts(&self.tris[lane(k) as usize]));
+            self.blocks.push(Tri4 {
+                v: std::array::from_fn(|j| std::array::from_fn(|a| Vec4::from_array(t.map(|tri| tri[j][a])))),
+                prim: std::array::from_fn(lane),
+            });
+        }
+        first as u32
+    }
+}
+
 fn verts(t: &[Vec3; 3]) -> TriVerts {
     t.map(|p| p.to_array())
 }
 
-fn half_area_f64(n: &Node) -> f64 {
-    let e: [f64; 3] = std::array::from_fn(|i| f64::from(n.max[i]) - f64::from(n.min[i]));
+fn half_area_f64((min, max): ([f32; 3], [f32; 3])) -> f64 {
+    let e: [f64; 3] = std::array::from_fn(|i| f64::from(max[i]) - f64::from(min[i]));
     e[0] * e[1] + e[1] * e[2] + e[2] * e[0]
-}
-
-/// Per-ray constants for the padded two-box slab test.
-struct TravRay {
-    /// Per axis `[o_near, o_near, o_far, o_far]`: the origin shifted so near
-    /// planes move `pad` towards the ray and far planes `pad` away from it,
-    /// i.e. every box is grown by `pad`.
-    org: [Vec4; 3],
-    /// Per axis `[1/d, 1/d, -1/d, -1/d]` (`±inf` for a `±0` component). The
-    /// far lanes come out negated, so one running `max` accumulates the
-    /// near distances (max over axes) and the far ones (min over axes).
-    inv: [Vec4; 3],
-    /// Direction sign per axis: whether the max plane is the near one.
-    neg: [bool; 3],
-    /// Some `1/d` is infinite, so `0 * inf = NaN` can occur.
-    needs_nan_guard: bool,
-}
-
-impl TravRay {
-    fn new(o: [f32; 3], d: [f32; 3], scene: &Node) -> Self {
-        // Upper bound on |x - o| per axis for every vertex and box plane.
-        let dist = (0..3).fold(0.0f32, |m, i| m.max((scene.min[i] - o[i]).abs()).max((scene.max[i] - o[i]).abs()));
-        Self::with_pad(o, d, PAD_ULPS * f32::EPSILON * dist)
-    }
-
-    fn with_pad(o: [f32; 3], d: [f32; 3], pad: f32) -> Self {
-        let neg = d.map(|c| c.is_sign_negative());
-        let inv = d.map(|c| 1.0 / c);
-        TravRay {
-            org: std::array::from_fn(|i| {
-                let s = if neg[i] { -pad } else { pad };
-                let (near, far) = (o[i] + s, o[i] - s);
-                Vec4::new(near, near, far, far)
-            }),
-            inv: inv.map(|v| Vec4::new(v, v, -v, -v)),
-            neg,
-            needs_nan_guard: inv.iter().any(|v| v.is_infinite()),
-        }
-    }
-
-    /// Slab test of both children of `p` against `[t_min, t_max]`. Returns
-    /// the hit mask (bit 0: child 0, bit 1: child 1) and both entry
-    /// distances.
-    #[inline(always)]
-    fn test_pair<const GUARD: bool>(&self, p: &NodePair, t_min: f32, t_max: f32) -> (u32, f32, f32) {
-        // Lanes: [near 0, near 1, -far 0, -far 1], accumulated by max.
-        let mut r = Vec4::new(t_min, t_min, -t_max, -t_max);
-        for i in 0..3 {
-            // Put the near planes in lanes 0-1 for this ray's direction.
-            let b = if self.neg[i] { p.axes[i].zwxy() } else { p.axes[i] };
-            let mut t = (b - self.org[i]) * self.inv[i];
-            if GUARD {
-                // 0 * inf = NaN: the ray is parallel to this axis with its
-                // origin exactly on a (padded) plane. Counting the boundary
-                // as inside (conservative) means this axis must not
-                // constrain the interval: -inf is neutral for the max. Done
-                // explicitly because SIMD max NaN rules differ by ISA.
-                t = Vec4::select(t.cmpeq(t), t, Vec4::NEG_INFINITY);
-            }
-            r = t.max(r);
-        }
-        // Hit iff near <= far, i.e. r[k] <= -r[k + 2].
-        let mask = r.cmple(-r.zwxy()).bitmask() & 0b11;
-        (mask, r.x, r.y)
-    }
 }
 
 // ---------------------------------------------------------------- build --
@@ -684,6 +826,13 @@ fn flatten(mut node: Node, sub: Sub, pairs: &mut Vec<BuildPair>) -> Node {
     node
 }
 
+/// Intersection cost of `n` triangles in units of one 4-wide block test: leaves are tested
+/// four triangles at a time, so 1-4 cost the same.
+#[inline(always)]
+fn blocks(n: u32) -> f32 {
+    n.div_ceil(4) as f32
+}
+
 #[inline(always)]
 fn bin_of(f: f32) -> usize {
     // `as` saturates (NaN -> 0), so this is always a valid bin.
@@ -721,7 +870,7 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
         }
     }
 
-    // Sweep: cost of "left = bins[..i]" is A_L * N_L + A_R * N_R (the
+    // Sweep: cost of "left = bins[..i]" is A_L * B_L + A_R * B_R, B the 4-triangle blocks (the
     // node-area and traversal terms are added for the leaf decision below).
     let s = ctx.area_scale;
     let scale_arr = scale.to_array();
@@ -746,7 +895,7 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
             if cnt == 0 || right_count[i] == 0 {
                 continue;
             }
-            let cost = acc.half_area(s) * cnt as f32 + right_area[i] * right_count[i] as f32;
+            let cost = acc.half_area(s) * blocks(cnt) + right_area[i] * blocks(right_count[i]);
             if cost < best.0 {
                 best = (cost, axis, i);
             }
@@ -757,7 +906,7 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
         return (n > MAX_LEAF).then(|| median_split(refs, cb));
     }
     let area = bounds.half_area(s);
-    if n <= MAX_LEAF && n as f32 * C_ISECT * area <= C_TRAV * area + C_ISECT * cost {
+    if n <= MAX_LEAF && blocks(n as u32) * C_ISECT * area <= C_TRAV * area + C_ISECT * cost {
         return None;
     }
 
@@ -843,6 +992,26 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Closest hit on every instruction set the CPU has; asserts they agree bit for bit.
+    fn isect(bvh: &Bvh, ray: &Ray, t_min: f32, t_max: f32) -> Option<TriHit> {
+        let base = bvh.intersect_isa(Isa::Baseline, ray, t_min, t_max);
+        for isa in Isa::available() {
+            let h = bvh.intersect_isa(isa, ray, t_min, t_max);
+            let bits = |h: Option<TriHit>| h.map(|h| (h.t.to_bits(), h.prim, h.u.to_bits(), h.v.to_bits()));
+            assert_eq!(bits(h), bits(base), "{isa:?} vs Baseline, {ray:?}");
+        }
+        base
+    }
+
+    /// Any hit on every instruction set the CPU has; asserts they agree.
+    fn occl(bvh: &Bvh, ray: &Ray, t_min: f32, t_max: f32) -> bool {
+        let base = bvh.occluded_isa(Isa::Baseline, ray, t_min, t_max);
+        for isa in Isa::available() {
+            assert_eq!(bvh.occluded_isa(isa, ray, t_min, t_max), base, "{isa:?} vs Baseline, {ray:?}");
+        }
+        base
     }
 
     /// Random soup: mostly small triangles, some large, clusters of
@@ -934,10 +1103,10 @@ mod tests {
                 2 => (0.0, rng.range(0.0, 1.5)),
                 _ => (rng.range(0.0, 0.6), rng.range(0.6, 1.2)),
             };
-            let got = bvh.intersect(&ray, t_min, t_max);
+            let got = isect(&bvh, &ray, t_min, t_max);
             let want = brute(tris, &ray, t_min, t_max);
             assert_eq!(got.is_some(), want.is_some(), "ray {k} {ray:?} [{t_min}, {t_max}]: bvh {got:?} brute {want:?}");
-            assert_eq!(bvh.occluded(&ray, t_min, t_max), want.is_some(), "occluded, ray {k} {ray:?}");
+            assert_eq!(occl(&bvh, &ray, t_min, t_max), want.is_some(), "occluded, ray {k} {ray:?}");
             if let (Some(g), Some(w)) = (got, want) {
                 hits += 1;
                 assert!(!g.t.is_nan() && !g.u.is_nan() && !g.v.is_nan());
@@ -961,8 +1130,8 @@ mod tests {
         bvh.validate().unwrap();
         assert_eq!((bvh.triangle_count(), bvh.node_count(), bvh.sah_cost()), (0, 0, 0.0));
         let ray = Ray::new(Vec3::ZERO, Vec3::X);
-        assert!(bvh.intersect(&ray, 0.0, f32::INFINITY).is_none());
-        assert!(!bvh.occluded(&ray, 0.0, f32::INFINITY));
+        assert!(isect(&bvh, &ray, 0.0, f32::INFINITY).is_none());
+        assert!(!occl(&bvh, &ray, 0.0, f32::INFINITY));
     }
 
     #[test]
@@ -982,7 +1151,7 @@ mod tests {
         let mut rng = Rng(7);
         for _ in 0..1000 {
             let ray = Ray::new(rng.vec(-5.0, 5.0), rng.unit());
-            assert!(bvh.intersect(&ray, f32::NEG_INFINITY, f32::INFINITY).is_none());
+            assert!(isect(&bvh, &ray, f32::NEG_INFINITY, f32::INFINITY).is_none());
         }
     }
 
@@ -1018,10 +1187,10 @@ mod tests {
                 let r = random_ray(&mut rng, &unscaled);
                 let ray = Ray::new(r.origin * s, r.dir * s);
                 let (t_min, t_max) = if k % 2 == 0 { (0.0, f32::INFINITY) } else { (0.1, 1.0) };
-                let got = bvh.intersect(&ray, t_min, t_max);
+                let got = isect(&bvh, &ray, t_min, t_max);
                 let want = brute(&tris, &ray, t_min, t_max);
                 assert_eq!(got.map(|h| h.t), want.map(|h| h.t), "2^{e} ray {k} {ray:?}");
-                assert_eq!(bvh.occluded(&ray, t_min, t_max), want.is_some());
+                assert_eq!(occl(&bvh, &ray, t_min, t_max), want.is_some());
                 hits += usize::from(want.is_some());
             }
             assert!(hits > 300, "2^{e}: only {hits} hits");
@@ -1033,18 +1202,62 @@ mod tests {
         // No padding, origin exactly on the box's min-x plane, direction
         // with x = +0 or -0: (min.x - o.x) * inf = 0 * inf = NaN, which must
         // leave the x interval unconstrained (the boundary is inside).
-        let b = Aabb { min: Vec3A::new(1.0, -1.0, 2.0), max: Vec3A::new(3.0, 1.0, 4.0) };
-        let pair = NodePair::pack([Node::new(&b, 0, 1), Node::EMPTY]);
+        let mut node = Node8::EMPTY;
+        node.set_child(0, [1.0, -1.0, 2.0], [3.0, 1.0, 4.0], 0, 1);
         for dx in [0.0, -0.0] {
             for ox in [1.0, 3.0, 2.0] {
                 let tr = TravRay::with_pad([ox, 0.0, 0.0], [dx, 0.0, 1.0], 0.0);
                 assert!(tr.needs_nan_guard);
-                let (mask, tn, _) = tr.test_pair::<true>(&pair, 0.0, f32::INFINITY);
-                assert_eq!((mask, tn), (1, 2.0), "ox {ox} dx {dx}");
+                let (mask, tn) = test8_every_isa(&tr, &node, 0.0, f32::INFINITY);
+                assert_eq!((mask, tn[0]), (1, 2.0), "ox {ox} dx {dx}");
             }
             // Outside by one ulp: a parallel ray misses.
             let tr = TravRay::with_pad([1.0 - f32::EPSILON, 0.0, 0.0], [dx, 0.0, 1.0], 0.0);
-            assert_eq!(tr.test_pair::<true>(&pair, 0.0, f32::INFINITY).0, 0);
+            assert_eq!(test8_every_isa(&tr, &node, 0.0, f32::INFINITY).0, 0);
+        }
+    }
+
+    /// The slab test on every instruction set the CPU has; asserts they agree bit for bit.
+    fn test8_every_isa(tr: &TravRay, node: &Node8, t_min: f32, t_max: f32) -> (u32, [f32; WIDTH]) {
+        let base = tr.test8::<true>(node, t_min, t_max);
+        if !tr.needs_nan_guard {
+            assert_eq!(base.0, tr.test8::<false>(node, t_min, t_max).0);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if Isa::available().contains(&Isa::Avx2) {
+            // SAFETY: AVX2 was detected.
+            let avx = unsafe { tr.test8_avx2::<true>(node, t_min, t_max) };
+            assert_eq!(base.0, avx.0);
+            assert_eq!(base.1.map(f32::to_bits), avx.1.map(f32::to_bits));
+        }
+        base
+    }
+
+    #[test]
+    fn slab_test_is_bit_identical_across_isas_on_random_boxes_and_rays() {
+        // Random boxes (some empty slots, some flat), random rays with zero, negative-zero
+        // and denormal direction components: mask and entry distances agree on every ISA.
+        let mut rng = Rng(0x51AB);
+        for _ in 0..20_000 {
+            let mut node = Node8::EMPTY;
+            for k in 0..rng.below(WIDTH + 1) {
+                let a = rng.vec(-4.0, 4.0);
+                let mut b = a + rng.vec(0.0, 3.0);
+                if rng.below(4) == 0 {
+                    b.y = a.y; // flat box
+                }
+                node.set_child(k, a.to_array(), b.to_array(), 0, 1);
+            }
+            let o = rng.vec(-6.0, 6.0).to_array();
+            let mut d = rng.vec(-1.0, 1.0).to_array();
+            match rng.below(5) {
+                0 => d[rng.below(3)] = 0.0,
+                1 => d[rng.below(3)] = -0.0,
+                2 => d[rng.below(3)] = 1e-40,
+                _ => {}
+            }
+            let tr = TravRay::with_pad(o, d, rng.range(0.0, 1e-5));
+            test8_every_isa(&tr, &node, rng.range(-1.0, 1.0), if rng.below(2) == 0 { f32::INFINITY } else { 5.0 });
         }
     }
 
@@ -1063,8 +1276,8 @@ mod tests {
             (good, 5.0, 5.0),
             (good, 5.0, 1.0),
         ] {
-            assert!(bvh.intersect(&ray, t0, t1).is_none());
-            assert!(!bvh.occluded(&ray, t0, t1));
+            assert!(isect(&bvh, &ray, t0, t1).is_none());
+            assert!(!occl(&bvh, &ray, t0, t1));
         }
     }
 
@@ -1103,7 +1316,7 @@ mod tests {
         let par = Bvh::build(&tris);
         let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let ser = pool.install(|| Bvh::build(&tris));
-        assert!(par.pairs == ser.pairs && par.tris == ser.tris);
+        assert!(par.nodes == ser.nodes && par.blocks == ser.blocks);
     }
 
     // ------------------------------------------------------ watertight --
@@ -1234,9 +1447,9 @@ mod tests {
             }
             n += 1;
             let ray = Ray::new(o, d);
-            let h = bvh.intersect(&ray, 0.0, f32::INFINITY).unwrap_or_else(|| panic!("leak: {ray:?}"));
+            let h = isect(&bvh, &ray, 0.0, f32::INFINITY).unwrap_or_else(|| panic!("leak: {ray:?}"));
             assert!((h.t - 1.0).abs() < 1e-4, "{ray:?} hit at t = {}", h.t);
-            assert!(bvh.occluded(&ray, 0.0, f32::INFINITY));
+            assert!(occl(&bvh, &ray, 0.0, f32::INFINITY));
         }
     }
 
@@ -1272,9 +1485,9 @@ mod tests {
                 Vec3::from_array(p)
             };
             let check = |ray: Ray, t: f32| {
-                let hit = bvh.intersect(&ray, 0.0, f32::INFINITY).unwrap_or_else(|| panic!("2^{e} leak: {ray:?}"));
+                let hit = isect(&bvh, &ray, 0.0, f32::INFINITY).unwrap_or_else(|| panic!("2^{e} leak: {ray:?}"));
                 assert!((hit.t - t).abs() <= 1e-4 * t, "2^{e}: {ray:?} t = {} want {t}", hit.t);
-                assert!(bvh.occluded(&ray, 0.0, f32::INFINITY));
+                assert!(occl(&bvh, &ray, 0.0, f32::INFINITY));
             };
             for _ in 0..25_000 {
                 let p = surface_point(&mut rng);
@@ -1355,7 +1568,7 @@ mod tests {
             bvh.sah_cost()
         );
         bvh.validate().unwrap();
-        assert!(ser.pairs == bvh.pairs);
+        assert!(ser.nodes == bvh.nodes && ser.blocks == bvh.blocks);
     }
 
     /// Single-thread throughput; run with

@@ -1,6 +1,6 @@
 //! Ray/triangle acceleration for the CPU renderer.
 //!
-//! A binned-SAH BVH2 ([`Bvh`]) over a triangle soup, traversed with a
+//! A binned-SAH BVH collapsed to 8-wide nodes ([`Bvh`]) over a triangle soup, traversed with a
 //! watertight ray/triangle test (Woop, Benthin & Wald 2013) and conservative
 //! (padded) box tests, so that rays aimed at shared edges and vertices of a
 //! closed mesh never slip through. Everything is `f32`; a double-precision
@@ -9,8 +9,9 @@
 
 mod bvh;
 mod triangle;
+mod wide;
 
-pub use bvh::Bvh;
+pub use bvh::{Bvh, Isa};
 
 use glam::Vec3;
 

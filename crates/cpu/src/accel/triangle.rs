@@ -57,18 +57,26 @@ impl RaySpace {
     /// such a ray can hit nothing meaningfully, and rejecting it here keeps
     /// NaN out of every later computation.
     pub fn new(org: [f32; 3], dir: [f32; 3]) -> Option<Self> {
-        if !org.iter().chain(dir.iter()).all(|c| c.is_finite()) {
+        let d = glam::Vec3A::from_array(dir);
+        Self::with_inv(glam::Vec3A::from_array(org), d, glam::Vec3A::ONE / d)
+    }
+
+    /// [`RaySpace::new`] given `inv = 1 / dir` (lane-wise, as the box test also needs it).
+    #[inline(always)]
+    pub fn with_inv(org: glam::Vec3A, dir: glam::Vec3A, inv: glam::Vec3A) -> Option<Self> {
+        if !(org.is_finite() && dir.is_finite()) {
             return None;
         }
-        let a = [dir[0].abs(), dir[1].abs(), dir[2].abs()];
-        let kz = if a[0] >= a[1] && a[0] >= a[2] {
+        let a = dir.abs();
+        let kz = if a.x >= a.y && a.x >= a.z {
             Axis::X
-        } else if a[1] >= a[2] {
+        } else if a.y >= a.z {
             Axis::Y
         } else {
             Axis::Z
         };
-        if a[kz as usize] == 0.0 {
+        let dz = dir[kz as usize];
+        if dz == 0.0 {
             return None;
         }
         let mut kx = kz.next();
@@ -76,11 +84,12 @@ impl RaySpace {
         // Keep the winding of the projected triangle (paper, Fig. 6). Not
         // needed without backface culling, but free and keeps `u, v, w`
         // signs meaningful.
-        if dir[kz as usize] < 0.0 {
+        if dz < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        let dz = dir[kz as usize];
-        Some(Self { org, kx, ky, kz, sx: dir[kx as usize] / dz, sy: dir[ky as usize] / dz, sz: 1.0 / dz })
+        // One vector division for both shears: the same IEEE quotients as two scalar ones.
+        let s = dir / glam::Vec3A::splat(dz);
+        Some(Self { org: org.to_array(), kx, ky, kz, sx: s[kx as usize], sy: s[ky as usize], sz: inv[kz as usize] })
     }
 }
 

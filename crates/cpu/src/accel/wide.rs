@@ -1,0 +1,244 @@
+//! The traversal layout of the BVH: 8-wide nodes and 4-wide triangle blocks, and their SIMD
+//! tests.
+//!
+//! A [`Node8`] holds the boxes of up to eight children struct-of-arrays (`b[axis][lo/hi]`
+//! is eight `f32`, one per child), so one slab test covers all children: on CPUs with AVX2
+//! as one 8-lane operation per plane, elsewhere as two 4-lane halves (SSE2 on x86-64, scalar
+//! on other targets). Both use only IEEE subtract, multiply, compare, min and max, never a
+//! fused multiply-add, and no NaN reaches a min or max, so every ISA computes bit-identical
+//! masks and distances: traversal order, and with it the result, never depends on the CPU.
+//!
+//! A [`Tri4`] holds four triangles' vertices struct-of-arrays, verbatim (see
+//! [`super::triangle`] for why vertices and not edges). [`Tri4::candidates`] runs the
+//! watertight test on all four at once, with exactly the scalar test's operations in the same
+//! order, so a lane's `t, u, v` equal what [`super::triangle::intersect`] returns for it; the
+//! lanes that need the scalar test's `f64` fallback (an edge function exactly 0, or an
+//! overflow) are handed back to be run through the scalar test itself.
+
+use glam::{BVec4A, Vec3A, Vec4};
+
+use super::triangle::{RaySpace, TriVerts};
+
+/// Children per node.
+pub(crate) const WIDTH: usize = 8;
+
+/// Eight child boxes and what each child is. Empty slots have the empty box (`+inf` min,
+/// `-inf` max), which no ray hits, and `count == 0, child == 0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub(crate) struct Node8 {
+    /// `b[axis][0]`: min planes of the children, `b[axis][1]`: max planes.
+    pub b: [[[f32; WIDTH]; 2]; 3],
+    /// Interior child (`count == 0`): index of its node. Leaf: index of its first [`Tri4`].
+    pub child: [u32; WIDTH],
+    /// 0 for an interior child; a leaf's triangle count (its blocks are full but the last).
+    pub count: [u32; WIDTH],
+}
+
+const _: () = assert!(std::mem::size_of::<Node8>() == 256);
+
+impl Node8 {
+    pub const EMPTY: Node8 =
+        Node8 { b: [[[f32::INFINITY; WIDTH], [f32::NEG_INFINITY; WIDTH]]; 3], child: [0; WIDTH], count: [0; WIDTH] };
+
+    /// Child `k`'s box as `(min, max)`.
+    pub fn child_box(&self, k: usize) -> ([f32; 3], [f32; 3]) {
+        (std::array::from_fn(|a| self.b[a][0][k]), std::array::from_fn(|a| self.b[a][1][k]))
+    }
+
+    pub fn set_child(&mut self, k: usize, min: [f32; 3], max: [f32; 3], child: u32, count: u32) {
+        for a in 0..3 {
+            self.b[a][0][k] = min[a];
+            self.b[a][1][k] = max[a];
+        }
+        self.child[k] = child;
+        self.count[k] = count;
+    }
+}
+
+/// Four triangles struct-of-arrays; lanes past a leaf's count repeat a real triangle of the
+/// leaf (never reported: the leaf's count masks them) so that they compute nothing unusual.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+pub(crate) struct Tri4 {
+    /// `v[vertex][axis]`, one lane per triangle.
+    pub v: [[Vec4; 3]; 3],
+    /// Input index of each lane's triangle.
+    pub prim: [u32; 4],
+}
+
+const _: () = assert!(std::mem::size_of::<Tri4>() == 160);
+
+/// Per-ray constants of the padded slab test, splatted for the SIMD lanes.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TravRay {
+    /// Per axis: the origin moved so that near planes come `pad` closer to the ray and far
+    /// planes go `pad` further away, i.e. every box is grown by `pad`.
+    pub org_near: [f32; 3],
+    pub org_far: [f32; 3],
+    /// `1/d` per axis (`±inf` for a `±0` component).
+    pub inv: [f32; 3],
+    /// Per axis, which of `b[axis]` holds the near planes: 1 (max) for a negative direction.
+    pub near: [usize; 3],
+    /// Some `1/d` is infinite, so `0 * inf = NaN` can occur in the slab test.
+    pub needs_nan_guard: bool,
+}
+
+impl TravRay {
+    pub fn with_pad(o: [f32; 3], d: [f32; 3], pad: f32) -> Self {
+        let d = Vec3A::from_array(d);
+        Self::with_inv(Vec3A::from_array(o), d, Vec3A::ONE / d, pad)
+    }
+
+    /// [`TravRay::with_pad`] given `inv = 1 / d`.
+    #[inline(always)]
+    pub fn with_inv(o: Vec3A, d: Vec3A, inv: Vec3A, pad: f32) -> Self {
+        let s = Vec3A::splat(pad).copysign(d);
+        let neg = d.is_negative_bitmask();
+        TravRay {
+            org_near: (o + s).to_array(),
+            org_far: (o - s).to_array(),
+            inv: inv.to_array(),
+            near: [neg as usize & 1, (neg as usize >> 1) & 1, (neg as usize >> 2) & 1],
+            needs_nan_guard: !inv.is_finite(),
+        }
+    }
+
+    /// Slab test of all eight children against `[t_min, t_max]`, four lanes at a time.
+    /// Returns the hit mask (bit k: child k) and the entry distances.
+    #[inline(always)]
+    pub fn test8<const GUARD: bool>(&self, n: &Node8, t_min: f32, t_max: f32) -> (u32, [f32; WIDTH]) {
+        let mut mask = 0;
+        let mut t_near = [0.0f32; WIDTH];
+        for half in 0..2 {
+            let r = half * 4..half * 4 + 4;
+            let mut tn = Vec4::splat(t_min);
+            let mut tf = Vec4::splat(t_max);
+            for a in 0..3 {
+                let near = Vec4::from_slice(&n.b[a][self.near[a] & 1][r.clone()]);
+                let far = Vec4::from_slice(&n.b[a][(self.near[a] & 1) ^ 1][r.clone()]);
+                let inv = Vec4::splat(self.inv[a]);
+                let mut t0 = (near - Vec4::splat(self.org_near[a])) * inv;
+                let mut t1 = (far - Vec4::splat(self.org_far[a])) * inv;
+                if GUARD {
+                    // 0 * inf = NaN: the ray is parallel to this axis with its origin exactly
+                    // on a (padded) plane. Counting the boundary as inside (conservative)
+                    // means this axis must not constrain the interval. Done explicitly
+                    // because SIMD min/max NaN rules differ by ISA.
+                    t0 = Vec4::select(t0.cmpeq(t0), t0, Vec4::NEG_INFINITY);
+                    t1 = Vec4::select(t1.cmpeq(t1), t1, Vec4::INFINITY);
+                }
+                tn = max4(tn, t0);
+                tf = min4(tf, t1);
+            }
+            mask |= (tn.cmple(tf).bitmask()) << (half * 4);
+            t_near[r].copy_from_slice(&tn.to_array());
+        }
+        (mask, t_near)
+    }
+
+    /// [`TravRay::test8`] as one 8-lane AVX2 operation per plane; bit-identical to it.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub unsafe fn test8_avx2<const GUARD: bool>(&self, n: &Node8, t_min: f32, t_max: f32) -> (u32, [f32; WIDTH]) {
+        use std::arch::x86_64::*;
+        let mut tn = _mm256_set1_ps(t_min);
+        let mut tf = _mm256_set1_ps(t_max);
+        for a in 0..3 {
+            // SAFETY: `Node8` is 64-byte aligned and each `[f32; 8]` starts at a multiple of
+            // 32 bytes in it, as the aligned load requires.
+            let near = unsafe { _mm256_load_ps(n.b[a][self.near[a]].as_ptr()) };
+            let far = unsafe { _mm256_load_ps(n.b[a][1 - self.near[a]].as_ptr()) };
+            let inv = _mm256_set1_ps(self.inv[a]);
+            let mut t0 = _mm256_mul_ps(_mm256_sub_ps(near, _mm256_set1_ps(self.org_near[a])), inv);
+            let mut t1 = _mm256_mul_ps(_mm256_sub_ps(far, _mm256_set1_ps(self.org_far[a])), inv);
+            if GUARD {
+                let ord0 = _mm256_cmp_ps::<_CMP_EQ_OQ>(t0, t0);
+                let ord1 = _mm256_cmp_ps::<_CMP_EQ_OQ>(t1, t1);
+                t0 = _mm256_blendv_ps(_mm256_set1_ps(f32::NEG_INFINITY), t0, ord0);
+                t1 = _mm256_blendv_ps(_mm256_set1_ps(f32::INFINITY), t1, ord1);
+            }
+            // Same argument order as `max4`/`min4` (irrelevant without NaN, kept anyway).
+            tn = _mm256_max_ps(t0, tn);
+            tf = _mm256_min_ps(t1, tf);
+        }
+        let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32;
+        let mut t_near = [0.0f32; WIDTH];
+        // SAFETY: `t_near` holds eight f32; the unaligned store has no alignment need.
+        unsafe { _mm256_storeu_ps(t_near.as_mut_ptr(), tn) };
+        (mask, t_near)
+    }
+}
+
+/// `max(acc, t)` lane-wise with SSE `maxps` semantics (`t > acc ? t : acc`) on every target,
+/// so that the portable build agrees with the x86 ones bit for bit.
+#[inline(always)]
+fn max4(acc: Vec4, t: Vec4) -> Vec4 {
+    Vec4::select(t.cmpgt(acc), t, acc)
+}
+
+#[inline(always)]
+fn min4(acc: Vec4, t: Vec4) -> Vec4 {
+    Vec4::select(t.cmplt(acc), t, acc)
+}
+
+/// The outcome of the 4-wide triangle test on a block: lanes hit in `(t_min, t_hi)` by the
+/// `f32` path with their `t, u, v`, and lanes that need the full scalar test.
+pub(crate) struct Candidates {
+    pub fast: u32,
+    pub slow: u32,
+    pub t: [f32; 4],
+    pub u: [f32; 4],
+    pub v: [f32; 4],
+}
+
+impl Tri4 {
+    pub fn lane(&self, k: usize) -> TriVerts {
+        std::array::from_fn(|j| std::array::from_fn(|a| self.v[j][a].to_array()[k]))
+    }
+
+    /// The watertight test ([`super::triangle::intersect`]) on all four lanes, lanes
+    /// outside `valid` ignored.
+    #[inline(always)]
+    pub fn candidates(&self, rs: &RaySpace, valid: u32, t_min: f32, t_hi: f32) -> Candidates {
+        let (kx, ky, kz) = (rs.kx as usize, rs.ky as usize, rs.kz as usize);
+        let (ox, oy, oz) = (Vec4::splat(rs.org[kx]), Vec4::splat(rs.org[ky]), Vec4::splat(rs.org[kz]));
+        let (sx, sy) = (Vec4::splat(rs.sx), Vec4::splat(rs.sy));
+        let sheared = |j: usize| {
+            let z = self.v[j][kz] - oz;
+            ((self.v[j][kx] - ox) - sx * z, (self.v[j][ky] - oy) - sy * z, z)
+        };
+        let (ax, ay, az) = sheared(0);
+        let (bx, by, bz) = sheared(1);
+        let (cx, cy, cz) = sheared(2);
+        let u = cx * by - cy * bx;
+        let v = ax * cy - ay * cx;
+        let w = bx * ay - by * ax;
+        let zero = Vec4::ZERO;
+        let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
+        let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
+        let keep = !(neg & pos);
+        let det = u + v + w;
+        let finite = |x: Vec4| x.abs().cmplt(Vec4::INFINITY);
+        let exact = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero) | !finite(det);
+        let inv_det = Vec4::ONE / det;
+        let t = (u * az + v * bz + w * cz) * Vec4::splat(rs.sz) * inv_det;
+        let in_range = t.cmpgt(Vec4::splat(t_min)) & t.cmplt(Vec4::splat(t_hi));
+        let fast = keep & !exact & in_range;
+        // As in the scalar test: an exact zero or overflow of an edge function, or a depth
+        // that overflowed, goes to the f64 fallback.
+        let slow = keep & (exact | (!in_range & !finite(t)));
+        let bits = |m: BVec4A| m.bitmask() & valid;
+        Candidates {
+            fast: bits(fast),
+            slow: bits(slow),
+            t: t.to_array(),
+            u: (v * inv_det).to_array(),
+            v: (w * inv_det).to_array(),
+        }
+    }
+}
