@@ -147,6 +147,18 @@ struct Entry {
     t: f32,
 }
 
+/// Rays in a packet ([`Bvh::intersect_packet`]).
+pub const PACKET: usize = 16;
+
+/// Per-ray state of a packet; lanes outside `valid` are unused.
+struct Packet {
+    rs: [RaySpace; PACKET],
+    tr: [TravRay; PACKET],
+    t_min: [f32; PACKET],
+    t_hi: [f32; PACKET],
+    valid: u32,
+}
+
 /// Bits of [`Entry::r`] for `a`; `n <= MAX_LEAF < 16` takes the top four.
 const REF_BITS: u32 = 28;
 
@@ -280,6 +292,84 @@ impl Bvh {
     #[inline]
     pub fn occluded_isa(&self, isa: Isa, ray: &Ray, t_min: f32, t_max: f32) -> bool {
         self.dispatch::<true>(isa, ray, t_min, t_max).is_some()
+    }
+
+    /// Closest hits of up to [`PACKET`] rays traced together: `out[i]` is exactly what
+    /// [`Bvh::intersect`] returns for `rays[i]` on `(t_min[i], t_max[i])` (the traversal is
+    /// shared, the tests per ray; see [`Bvh::intersect`] for why the order of visits cannot
+    /// change a result). Worth it for coherent rays (camera rays of a pixel block), whose
+    /// shared node fetches it amortises.
+    ///
+    /// # Panics
+    /// If the slices' lengths differ or exceed [`PACKET`].
+    pub fn intersect_packet(&self, rays: &[Ray], t_min: &[f32], t_max: &[f32], out: &mut [Option<TriHit>]) {
+        self.intersect_packet_isa(self.isa, rays, t_min, t_max, out)
+    }
+
+    /// [`Bvh::intersect_packet`] on the instruction set `isa`.
+    #[doc(hidden)]
+    pub fn intersect_packet_isa(
+        &self,
+        isa: Isa,
+        rays: &[Ray],
+        t_min: &[f32],
+        t_max: &[f32],
+        out: &mut [Option<TriHit>],
+    ) {
+        let n = rays.len();
+        assert!(n <= PACKET && t_min.len() == n && t_max.len() == n && out.len() == n, "Bvh::intersect_packet");
+        out.fill(None);
+        if self.tri_count == 0 {
+            return;
+        }
+        let dummy = (
+            RaySpace::with_inv(Vec3A::ZERO, Vec3A::X, Vec3A::X),
+            TravRay::with_inv(Vec3A::ZERO, Vec3A::X, Vec3A::X, 0.0),
+        );
+        let Some(dummy) = dummy.0.map(|rs| (rs, dummy.1)) else { return };
+        let mut p = Packet {
+            rs: [dummy.0; PACKET],
+            tr: [dummy.1; PACKET],
+            t_min: [0.0; PACKET],
+            t_hi: [0.0; PACKET],
+            valid: 0,
+        };
+        let mut guard = false;
+        for (i, ray) in rays.iter().enumerate() {
+            let (lo, hi) = (t_min[i], t_max[i]);
+            if lo.is_nan() || hi.is_nan() || lo >= hi {
+                continue;
+            }
+            let Some((rs, tr)) = self.ray_setup(ray) else { continue };
+            guard |= tr.needs_nan_guard;
+            (p.rs[i], p.tr[i], p.t_min[i], p.t_hi[i]) = (rs, tr, lo, hi);
+            p.valid |= 1 << i;
+        }
+        if p.valid == 0 {
+            return;
+        }
+        // The NaN guard is a no-op on rays that don't need it, so one packet-wide choice
+        // changes no result.
+        let mut best = [None; PACKET];
+        match (isa, guard) {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
+            (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe {
+                self.packet_avx2::<false>(&mut p, &mut best)
+            },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe {
+                self.packet_avx2::<true>(&mut p, &mut best)
+            },
+            (_, false) => self.packet_baseline::<false>(&mut p, &mut best),
+            (_, true) => self.packet_baseline::<true>(&mut p, &mut best),
+        }
+        for (o, b) in out.iter_mut().zip(best) {
+            *o = b.map(|(slot, h)| {
+                let prim = self.blocks[slot as usize / 4].prim[slot as usize % 4];
+                TriHit { t: h.t, prim, u: h.u, v: h.v }
+            });
+        }
     }
 
     /// SAH cost with traversal and intersection cost 1, relative to the root
@@ -427,13 +517,7 @@ impl Bvh {
         if self.tri_count == 0 || t_min.is_nan() || t_max.is_nan() || t_min >= t_max {
             return None;
         }
-        let (o, d) = (Vec3A::from(ray.origin), Vec3A::from(ray.dir));
-        let inv = Vec3A::ONE / d;
-        let rs = RaySpace::with_inv(o, d, inv)?;
-        // Upper bound on |x - o| per axis for every vertex and box plane.
-        let (lo, hi) = (Vec3A::from_array(self.bounds.0), Vec3A::from_array(self.bounds.1));
-        let dist = (lo - o).abs().max((hi - o).abs()).max_element();
-        let tr = TravRay::with_inv(o, d, inv, PAD_ULPS * f32::EPSILON * dist);
+        let (rs, tr) = self.ray_setup(ray)?;
         match (isa, tr.needs_nan_guard) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
@@ -460,6 +544,97 @@ impl Bvh {
         t_max: f32,
     ) -> Option<(u32, Hit)> {
         self.traverse::<ANY, GUARD, false>(rs, tr, t_min, t_max)
+    }
+
+    /// Per-ray constants of the triangle and box tests; `None` for a ray that can hit nothing
+    /// (zero or non-finite direction, non-finite origin).
+    #[inline(always)]
+    fn ray_setup(&self, ray: &Ray) -> Option<(RaySpace, TravRay)> {
+        let (o, d) = (Vec3A::from(ray.origin), Vec3A::from(ray.dir));
+        let inv = Vec3A::ONE / d;
+        let rs = RaySpace::with_inv(o, d, inv)?;
+        // Upper bound on |x - o| per axis for every vertex and box plane.
+        let (lo, hi) = (Vec3A::from_array(self.bounds.0), Vec3A::from_array(self.bounds.1));
+        let dist = (lo - o).abs().max((hi - o).abs()).max_element();
+        Some((rs, TravRay::with_inv(o, d, inv, PAD_ULPS * f32::EPSILON * dist)))
+    }
+
+    /// The packet traversal compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    unsafe fn packet_avx2<const GUARD: bool>(&self, p: &mut Packet, best: &mut [Option<(u32, Hit)>; PACKET]) {
+        self.traverse_packet::<GUARD, true>(p, best)
+    }
+
+    #[inline(never)]
+    fn packet_baseline<const GUARD: bool>(&self, p: &mut Packet, best: &mut [Option<(u32, Hit)>; PACKET]) {
+        self.traverse_packet::<GUARD, false>(p, best)
+    }
+
+    /// Closest-hit traversal of a packet: one walk of the tree for all its rays, each node's
+    /// children tested per ray (the single-ray slab test), a child visited with the set of
+    /// rays that hit it, nearest (by the least entry distance of those rays) first.
+    #[inline(always)]
+    fn traverse_packet<const GUARD: bool, const AVX2: bool>(
+        &self,
+        p: &mut Packet,
+        best: &mut [Option<(u32, Hit)>; PACKET],
+    ) {
+        let mut stack = [MaybeUninit::<(Entry, u32)>::uninit(); STACK8];
+        let mut sp = 0usize;
+        let mut cur = (Entry::new(0, 0, 0.0), p.valid);
+        loop {
+            let (e, rays) = cur;
+            if e.n() == 0 {
+                let node = &self.nodes[e.a() as usize];
+                let mut child_rays = [0u32; WIDTH];
+                let mut t_near = [f32::INFINITY; WIDTH];
+                let mut m = rays;
+                while m != 0 {
+                    let i = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let (hit, tn) = test8::<GUARD, AVX2>(&p.tr[i], node, p.t_min[i], p.t_hi[i]);
+                    for k in 0..WIDTH {
+                        let h = (hit >> k) & 1;
+                        child_rays[k] |= h << i;
+                        t_near[k] = if h != 0 && tn[k] < t_near[k] { tn[k] } else { t_near[k] };
+                    }
+                }
+                let base = sp;
+                for k in 0..WIDTH {
+                    if child_rays[k] == 0 {
+                        continue;
+                    }
+                    let entry = (Entry::new(node.child[k], node.count[k], t_near[k]), child_rays[k]);
+                    // Insertion into stack[base..sp], kept in decreasing entry distance.
+                    let mut j = sp;
+                    // SAFETY: entries base..sp were written above.
+                    while j > base && unsafe { stack[j - 1].assume_init() }.0.t < entry.0.t {
+                        stack[j] = stack[j - 1];
+                        j -= 1;
+                    }
+                    stack[j].write(entry);
+                    sp += 1;
+                }
+            } else {
+                let mut m = rays;
+                while m != 0 {
+                    let i = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    self.leaf::<false>(e, &p.rs[i], p.t_min[i], &mut p.t_hi[i], &mut best[i]);
+                }
+            }
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            // SAFETY: every entry below sp was written before sp passed it.
+            cur = unsafe { stack[sp].assume_init() };
+        }
     }
 
     /// The traversal compiled for AVX2.
@@ -532,30 +707,8 @@ impl Bvh {
                     continue;
                 }
             } else {
-                let first = cur.a() as usize;
-                let n = cur.n() as usize;
-                for b in 0..n.div_ceil(4) {
-                    let blk = &self.blocks[first + b];
-                    let valid = if n - 4 * b >= 4 { 0xF } else { (1u32 << (n - 4 * b)) - 1 };
-                    let c = blk.candidates(rs, valid, t_min, t_hi);
-                    let mut m = c.fast | c.slow;
-                    while m != 0 {
-                        let k = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let h = if c.fast & (1 << k) != 0 {
-                            (c.t[k] < t_hi).then_some(Hit { t: c.t[k], u: c.u[k], v: c.v[k] })
-                        } else {
-                            triangle::intersect(rs, &blk.lane(k), t_min, t_hi)
-                        };
-                        if let Some(h) = h {
-                            let slot = ((first + b) * 4 + k) as u32;
-                            if ANY {
-                                return Some((slot, h));
-                            }
-                            t_hi = h.t;
-                            best = Some((slot, h));
-                        }
-                    }
+                if self.leaf::<ANY>(cur, rs, t_min, &mut t_hi, &mut best) && ANY {
+                    return best;
                 }
             }
             // Pop the next child that can still hold a closer hit.
@@ -572,6 +725,54 @@ impl Bvh {
                 }
             }
         }
+    }
+    /// Tests the leaf `e` (a [`Tri4`] run) and records a better hit in `best` / `t_hi`;
+    /// returns whether it found one. The best hit is the least `(t, slot)`: on an exact tie
+    /// in `t` the lower leaf-order slot wins, so the result does not depend on the order in
+    /// which nodes are visited (ISA, packet or single ray, thread).
+    #[inline(always)]
+    fn leaf<const ANY: bool>(
+        &self,
+        e: Entry,
+        rs: &RaySpace,
+        t_min: f32,
+        t_hi: &mut f32,
+        best: &mut Option<(u32, Hit)>,
+    ) -> bool {
+        let (first, n) = (e.a() as usize, e.n() as usize);
+        let mut found = false;
+        for b in 0..n.div_ceil(4) {
+            let blk = &self.blocks[first + b];
+            let valid = if n - 4 * b >= 4 { 0xF } else { (1u32 << (n - 4 * b)) - 1 };
+            let c = blk.candidates(rs, valid, t_min, *t_hi);
+            let mut m = c.fast | c.slow;
+            while m != 0 {
+                let k = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let slot = ((first + b) * 4 + k) as u32;
+                // Whether a hit at t beats the best so far (see above).
+                let better = |t: f32, best: &Option<(u32, Hit)>| match best {
+                    None => t < *t_hi,
+                    Some((s, _)) => t < *t_hi || (t == *t_hi && slot < *s),
+                };
+                let h = if c.fast & (1 << k) != 0 {
+                    Some(Hit { t: c.t[k], u: c.u[k], v: c.v[k] })
+                } else {
+                    // Up to and including t_hi (ties), as the fast lanes.
+                    let hi = if best.is_some() { t_hi.next_up() } else { *t_hi };
+                    triangle::intersect(rs, &blk.lane(k), t_min, hi)
+                };
+                if let Some(h) = h.filter(|h| better(h.t, best)) {
+                    *t_hi = h.t;
+                    *best = Some((slot, h));
+                    found = true;
+                    if ANY {
+                        return true;
+                    }
+                }
+            }
+        }
+        found
     }
 }
 
@@ -999,10 +1200,45 @@ mod tests {
         let base = bvh.intersect_isa(Isa::Baseline, ray, t_min, t_max);
         for isa in Isa::available() {
             let h = bvh.intersect_isa(isa, ray, t_min, t_max);
-            let bits = |h: Option<TriHit>| h.map(|h| (h.t.to_bits(), h.prim, h.u.to_bits(), h.v.to_bits()));
-            assert_eq!(bits(h), bits(base), "{isa:?} vs Baseline, {ray:?}");
+            assert_eq!(hit_bits(h), hit_bits(base), "{isa:?} vs Baseline, {ray:?}");
         }
+        packet_agrees(bvh, ray, t_min, t_max);
         base
+    }
+
+    fn hit_bits(h: Option<TriHit>) -> Option<(u32, u32, u32, u32)> {
+        h.map(|h| (h.t.to_bits(), h.prim, h.u.to_bits(), h.v.to_bits()))
+    }
+
+    /// Traces `ray` in a packet of coherent neighbours (jittered origins and directions, some
+    /// with other intervals, packets of 1 to PACKET rays) on every ISA; asserts every lane
+    /// equals the single-ray closest hit bit for bit.
+    fn packet_agrees(bvh: &Bvh, ray: &Ray, t_min: f32, t_max: f32) {
+        let h = ray.origin.x.to_bits() ^ ray.dir.y.to_bits().rotate_left(7) ^ ray.dir.z.to_bits().rotate_left(13);
+        let len = 1 + (h as usize % PACKET);
+        let lane = (h as usize / PACKET) % len;
+        let scale = ray.dir.length();
+        let mut rays = [*ray; PACKET];
+        let (mut lo, mut hi) = ([t_min; PACKET], [t_max; PACKET]);
+        for i in (0..len).filter(|&i| i != lane) {
+            let j = (i as f32 - 7.5) * 2e-3;
+            rays[i] =
+                Ray::new(ray.origin + Vec3::new(j, -j, 0.5 * j) * scale, ray.dir + Vec3::new(-j, 0.3 * j, j) * scale);
+            if i % 5 == 0 {
+                hi[i] = t_max * 0.5;
+            }
+            if i % 7 == 0 {
+                lo[i] = t_min + 0.1;
+            }
+        }
+        for isa in Isa::available() {
+            let mut out = [None; PACKET];
+            bvh.intersect_packet_isa(isa, &rays[..len], &lo[..len], &hi[..len], &mut out[..len]);
+            for i in 0..len {
+                let want = bvh.intersect_isa(Isa::Baseline, &rays[i], lo[i], hi[i]);
+                assert_eq!(hit_bits(out[i]), hit_bits(want), "{isa:?} packet lane {i}/{len}: {:?}", rays[i]);
+            }
+        }
     }
 
     /// Any hit on every instruction set the CPU has; asserts they agree.

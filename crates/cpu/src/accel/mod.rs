@@ -11,7 +11,7 @@ mod bvh;
 mod triangle;
 mod wide;
 
-pub use bvh::{Bvh, Isa};
+pub use bvh::{Bvh, Isa, PACKET};
 
 use glam::Vec3;
 

@@ -56,6 +56,7 @@ impl RaySpace {
     /// `None` for a zero or non-finite direction or a non-finite origin:
     /// such a ray can hit nothing meaningfully, and rejecting it here keeps
     /// NaN out of every later computation.
+    #[cfg(test)]
     pub fn new(org: [f32; 3], dir: [f32; 3]) -> Option<Self> {
         let d = glam::Vec3A::from_array(dir);
         Self::with_inv(glam::Vec3A::from_array(org), d, glam::Vec3A::ONE / d)

@@ -85,6 +85,7 @@ pub(crate) struct TravRay {
 }
 
 impl TravRay {
+    #[cfg(test)]
     pub fn with_pad(o: [f32; 3], d: [f32; 3], pad: f32) -> Self {
         let d = Vec3A::from_array(d);
         Self::with_inv(Vec3A::from_array(o), d, Vec3A::ONE / d, pad)
@@ -186,7 +187,7 @@ fn min4(acc: Vec4, t: Vec4) -> Vec4 {
     Vec4::select(t.cmplt(acc), t, acc)
 }
 
-/// The outcome of the 4-wide triangle test on a block: lanes hit in `(t_min, t_hi)` by the
+/// The outcome of the 4-wide triangle test on a block: lanes hit in `(t_min, t_hi]` by the
 /// `f32` path with their `t, u, v`, and lanes that need the full scalar test.
 pub(crate) struct Candidates {
     pub fast: u32,
@@ -227,7 +228,8 @@ impl Tri4 {
         let exact = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero) | !finite(det);
         let inv_det = Vec4::ONE / det;
         let t = (u * az + v * bz + w * cz) * Vec4::splat(rs.sz) * inv_det;
-        let in_range = t.cmpgt(Vec4::splat(t_min)) & t.cmplt(Vec4::splat(t_hi));
+        // Inclusive at t_hi: an exact tie with the best hit so far is resolved by the caller.
+        let in_range = t.cmpgt(Vec4::splat(t_min)) & t.cmple(Vec4::splat(t_hi));
         let fast = keep & !exact & in_range;
         // As in the scalar test: an exact zero or overflow of an edge function, or a depth
         // that overflowed, goes to the f64 fallback.
