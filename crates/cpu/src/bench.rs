@@ -11,7 +11,7 @@ use illum_core::scene::{Scene, Shape};
 use rayon::prelude::*;
 
 use crate::accel::Bvh;
-use crate::render::{render, RenderOptions};
+use crate::render::{render, RenderOptions, BLOCK};
 use crate::sampling::{cosine_hemisphere, Rng};
 use crate::world::World;
 
@@ -45,6 +45,7 @@ impl Default for BenchOptions {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Throughput {
     pub build_s: f64,
+    /// illum: in packets of [`crate::accel::PACKET`] rays, as the frame loop casts them.
     pub primary_mrays: f64,
     pub shadow_mrays: f64,
     pub ao_mrays: f64,
@@ -60,6 +61,8 @@ pub struct BenchReport {
     /// Embree 3 on the same triangles and rays (feature `embree-baseline`).
     pub embree: Option<Throughput>,
     pub render_s: f64,
+    /// illum's primary rays one at a time (`World::intersect`), for comparison with packets.
+    pub primary_single_mrays: f64,
     pub threads: usize,
     pub rays: (usize, usize, usize),
 }
@@ -87,14 +90,19 @@ pub(crate) fn time(runs: usize, mut f: impl FnMut() -> usize) -> f64 {
 pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>, Vec<BenchRay>, Vec<BenchRay>) {
     let (w, h) = (scene.render.width, scene.render.height);
     let frame = scene.camera.frame(w, h);
+    // In 4×4 pixel blocks, the order (and the packets) in which the frame loop casts them.
     let mut primary = Vec::with_capacity((w * h) as usize);
-    for y in 0..h {
-        for x in 0..w {
-            primary.push(BenchRay {
-                origin: frame.origin,
-                dir: frame.direction(x as f32 + 0.5, y as f32 + 0.5),
-                t_max: f32::INFINITY,
-            });
+    for by in (0..h).step_by(BLOCK as usize) {
+        for bx in (0..w).step_by(BLOCK as usize) {
+            for y in by..(by + BLOCK).min(h) {
+                for x in bx..(bx + BLOCK).min(w) {
+                    primary.push(BenchRay {
+                        origin: frame.origin,
+                        dir: frame.direction(x as f32 + 0.5, y as f32 + 0.5),
+                        t_max: f32::INFINITY,
+                    });
+                }
+            }
         }
     }
     let ao_dist = if scene.ambient.occlusion_distance.is_finite() { scene.ambient.occlusion_distance } else { 1.0 };
@@ -169,9 +177,26 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                 .map(|c| c.iter().filter(|r| world.occluded(r.origin, r.dir, 0.0, r.t_max)).count())
                 .sum::<usize>()
         };
+        // Runs of PACKET rays from one origin (every primary ray starts at the camera).
+        let closest_packets = |rays: &[BenchRay]| {
+            rays.par_chunks(CHUNK)
+                .map(|c| {
+                    let mut hits = 0;
+                    let mut out = [None; crate::accel::PACKET];
+                    for p in c.chunks(crate::accel::PACKET) {
+                        let dirs: Vec<Vec3> = p.iter().map(|r| r.dir).collect();
+                        let out = &mut out[..p.len()];
+                        world.intersect_packet(p[0].origin, &dirs, 0.0, f32::INFINITY, out);
+                        hits += out.iter().filter(|h| h.is_some()).count();
+                    }
+                    hits
+                })
+                .sum::<usize>()
+        };
+        let primary_single_mrays = mrays(primary.len(), time(runs, || closest(&primary)));
         let illum = Throughput {
             build_s,
-            primary_mrays: mrays(primary.len(), time(runs, || closest(&primary))),
+            primary_mrays: mrays(primary.len(), time(runs, || closest_packets(&primary))),
             shadow_mrays: mrays(shadow.len(), time(runs, || any(&shadow))),
             ao_mrays: mrays(ao.len(), time(runs, || any(&ao))),
         };
@@ -243,6 +268,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             obvhs,
             embree,
             render_s,
+            primary_single_mrays,
             threads,
             rays: (primary.len(), shadow.len(), ao.len()),
         })

@@ -19,7 +19,7 @@ use illum_core::image::Image;
 use illum_core::scene::{Engine, Scene};
 
 use crate::path::PathTracer;
-use crate::render::{frame_loop, Frame, RenderError, RenderOptions};
+use crate::render::{frame_loop, per_ray, Frame, RenderError, RenderOptions};
 use crate::trace::Tracer;
 use crate::world::World;
 
@@ -134,11 +134,13 @@ pub fn render_layers(scene: &Scene, world: &World, opts: &RenderOptions) -> Resu
     let frame = match scene.render.engine {
         Engine::Trace => {
             let t = Tracer::new(scene, world);
-            frame_loop(scene, opts, &|o, d, rng, rays| t.trace_layers(o, d, rng, rays).finite())?
+            let f = per_ray(|o, d, rng, rays| t.trace_layers(o, d, rng, rays).finite());
+            frame_loop(scene, opts, &f)?
         }
         Engine::Path => {
             let t = PathTracer::new(scene, world);
-            frame_loop(scene, opts, &|o, d, rng, rays| t.path_layers(o, d, rng, rays).finite())?
+            let f = per_ray(|o, d, rng, rays| t.path_layers(o, d, rng, rays).finite());
+            frame_loop(scene, opts, &f)?
         }
         e => {
             return Err(RenderError::Unsupported(format!("--layers: engine \"{}\" has no layers on the CPU", e.name())))

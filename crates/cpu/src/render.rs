@@ -16,6 +16,8 @@ use crate::trace::Tracer;
 use crate::world::World;
 
 const TILE: u32 = 16; // pixels; small enough to balance 2–64 threads, large enough to amortise
+/// Camera rays go out in BLOCK×BLOCK pixel blocks of a tile (one packet: 16 = PACKET rays).
+pub const BLOCK: u32 = 4;
 
 #[derive(Default)]
 pub struct RenderOptions<'a> {
@@ -59,6 +61,30 @@ impl std::error::Error for RenderError {}
 pub trait Integrator: Sync {
     /// Radiance W/(m²·sr) along the unit ray; adds the rays it cast to `rays`.
     fn radiance(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Vec3;
+
+    /// [`Integrator::radiance`] of up to [`crate::accel::PACKET`] camera rays from one
+    /// origin (a pixel block), `rngs[i]` and `out[i]` for `dirs[i]`; each result must equal
+    /// what `radiance` gives for that ray. Engines that trace the block as a packet override
+    /// it.
+    fn radiance_block(&self, origin: Vec3, dirs: &[Vec3], rngs: &mut [Rng], rays: &mut u64, out: &mut [Vec3]) {
+        for ((d, rng), o) in dirs.iter().zip(rngs).zip(out) {
+            *o = self.radiance(origin, *d, rng, rays);
+        }
+    }
+}
+
+/// A per-sample closure of the frame loop.
+pub(crate) type SampleFn<'a, T> = dyn Fn(Vec3, &[Vec3], &mut [Rng], &mut u64, &mut [T]) + Sync + 'a;
+
+/// A [`SampleFn`] that casts one camera ray at a time.
+pub(crate) fn per_ray<T>(
+    f: impl Fn(Vec3, Vec3, &mut Rng, &mut u64) -> T + Sync,
+) -> impl Fn(Vec3, &[Vec3], &mut [Rng], &mut u64, &mut [T]) + Sync {
+    move |o, dirs, rngs, rays, out| {
+        for ((d, rng), v) in dirs.iter().zip(rngs).zip(out) {
+            *v = f(o, *d, rng, rays);
+        }
+    }
 }
 
 /// Renders the scene with the engine it names, on the CPU.
@@ -86,13 +112,11 @@ pub fn render_with(
     opts: &RenderOptions,
 ) -> Result<RenderOutput, RenderError> {
     let start = Instant::now();
-    let sample = |o: Vec3, d: Vec3, rng: &mut Rng, rays: &mut u64| {
-        let l = integrator.radiance(o, d, rng, rays);
+    let sample = |o: Vec3, dirs: &[Vec3], rngs: &mut [Rng], rays: &mut u64, out: &mut [Vec3]| {
+        integrator.radiance_block(o, dirs, rngs, rays, out);
         // A NaN or Inf never reaches a pixel: such a sample is dropped (counted as 0).
-        if l.is_finite() {
-            l
-        } else {
-            Vec3::ZERO
+        for l in out.iter_mut().filter(|l| !l.is_finite()) {
+            *l = Vec3::ZERO;
         }
     };
     let (w, h) = (scene.render.width, scene.render.height);
@@ -113,11 +137,7 @@ pub(crate) enum Frame<T> {
 
 /// The tiled, parallel, reproducible loop over pixels and samples, for any per-sample value
 /// (radiance, or radiance split into layers); the pixel is the mean of its samples.
-pub(crate) fn frame_loop<T>(
-    scene: &Scene,
-    opts: &RenderOptions,
-    sample: &(dyn Fn(Vec3, Vec3, &mut Rng, &mut u64) -> T + Sync),
-) -> Result<Frame<T>, RenderError>
+pub(crate) fn frame_loop<T>(scene: &Scene, opts: &RenderOptions, sample: &SampleFn<T>) -> Result<Frame<T>, RenderError>
 where
     T: Copy + Default + Send + std::ops::AddAssign + std::ops::Mul<f32, Output = T>,
 {
@@ -172,7 +192,7 @@ where
 fn render_tile<T>(
     scene: &Scene,
     frame: &CameraFrame,
-    sample: &(dyn Fn(Vec3, Vec3, &mut Rng, &mut u64) -> T + Sync),
+    sample: &SampleFn<T>,
     tx: u32,
     ty: u32,
     rays: &mut u64,
@@ -181,33 +201,59 @@ fn render_tile<T>(
 where
     T: Copy + Default + std::ops::AddAssign + std::ops::Mul<f32, Output = T>,
 {
+    const P: usize = crate::accel::PACKET;
     let (w, h) = (scene.render.width, scene.render.height);
     let (x0, y0) = (tx * TILE, ty * TILE);
     let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+    let tw = x1 - x0;
     let spp = scene.render.samples.max(1);
-    let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
-    for y in y0..y1 {
-        for x in x0..x1 {
+    let mut sums = vec![T::default(); (tw * (y1 - y0)) as usize];
+    // One BLOCK×BLOCK block of pixels at a time, its camera rays (pixel by pixel, sample by
+    // sample) cast in packets. Each sample draws from its own (seed, pixel, sample) stream
+    // and each pixel sums its samples in order, so the image is the same as ray by ray.
+    let mut batch: Vec<(usize, Vec3, Rng)> = Vec::with_capacity(P);
+    let flush = |batch: &mut Vec<(usize, Vec3, Rng)>, sums: &mut [T], rays: &mut u64| {
+        let dirs: [Vec3; P] = std::array::from_fn(|i| batch.get(i).map_or(Vec3::Z, |b| b.1));
+        let mut rngs: Vec<Rng> = batch.iter().map(|b| b.2.clone()).collect();
+        let mut out = [T::default(); P];
+        let n = batch.len();
+        *rays += n as u64;
+        sample(frame.origin, &dirs[..n], &mut rngs, rays, &mut out[..n]);
+        for (b, v) in batch.iter().zip(out) {
+            sums[b.0] += v;
+        }
+        batch.clear();
+    };
+    for by in (y0..y1).step_by(BLOCK as usize) {
+        for bx in (x0..x1).step_by(BLOCK as usize) {
             if cancelled() {
                 return None;
             }
-            let pixel = y as u64 * w as u64 + x as u64;
-            let mut sum = T::default();
-            for s in 0..spp {
-                let mut rng = Rng::new(scene.render.seed, pixel, s as u64);
-                let off = if spp == 1 {
-                    glam::Vec2::splat(0.5) // exactly the pixel centre
-                } else {
-                    stratified_2d(s, spp, crate::sampling::mix64(pixel ^ scene.render.seed) as u32, &mut rng)
-                };
-                let dir = frame.direction(x as f32 + off.x, y as f32 + off.y);
-                *rays += 1;
-                sum += sample(frame.origin, dir, &mut rng, rays);
+            for y in by..(by + BLOCK).min(y1) {
+                for x in bx..(bx + BLOCK).min(x1) {
+                    let pixel = y as u64 * w as u64 + x as u64;
+                    for s in 0..spp {
+                        let mut rng = Rng::new(scene.render.seed, pixel, s as u64);
+                        let off = if spp == 1 {
+                            glam::Vec2::splat(0.5) // exactly the pixel centre
+                        } else {
+                            stratified_2d(s, spp, crate::sampling::mix64(pixel ^ scene.render.seed) as u32, &mut rng)
+                        };
+                        let dir = frame.direction(x as f32 + off.x, y as f32 + off.y);
+                        batch.push((((y - y0) * tw + (x - x0)) as usize, dir, rng));
+                        if batch.len() == P {
+                            flush(&mut batch, &mut sums, rays);
+                        }
+                    }
+                }
             }
-            out.push(sum * (1.0 / spp as f32));
+            if !batch.is_empty() {
+                flush(&mut batch, &mut sums, rays);
+            }
         }
     }
-    Some(out)
+    let inv = 1.0 / spp as f32;
+    Some(sums.into_iter().map(|s| s * inv).collect())
 }
 
 /// Bytes the CPU frame loop needs for a W×H frame: the tile results and the image (f32 RGB

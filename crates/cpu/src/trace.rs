@@ -241,4 +241,18 @@ impl Integrator for Tracer<'_> {
     fn radiance(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Vec3 {
         self.trace(origin, dir, 0, rng, rays)
     }
+
+    /// The block's camera rays as one packet ([`World::intersect_packet`], which finds
+    /// exactly the hits of ray-by-ray tracing), then each hit shaded as in `radiance`.
+    fn radiance_block(&self, origin: Vec3, dirs: &[Vec3], rngs: &mut [Rng], rays: &mut u64, out: &mut [Vec3]) {
+        let mut hits = [None; crate::accel::PACKET];
+        let hits = &mut hits[..dirs.len()];
+        self.world.intersect_packet(origin, dirs, 0.0, f32::INFINITY, hits);
+        for (((hit, d), rng), o) in hits.iter().zip(dirs).zip(rngs).zip(out) {
+            *o = match hit {
+                Some(hit) => self.shade(hit, *d, 0, rng, rays).total(),
+                None => self.scene.render.background,
+            };
+        }
+    }
 }

@@ -5,7 +5,7 @@
 use glam::{Vec2, Vec3};
 use illum_core::scene::{Scene, Shape};
 
-use crate::accel::{Bvh, Ray};
+use crate::accel::{Bvh, Ray, TriHit};
 
 /// `Hit::light` of a surface that is not an area light.
 pub const NO_LIGHT: u32 = u32::MAX;
@@ -194,6 +194,40 @@ impl World {
 
     /// Closest intersection with t in (t_min, t_max); `dir` must be unit length.
     pub fn intersect(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Option<Hit> {
+        let (best_t, hit) = self.intersect_analytic(origin, dir, t_min, t_max);
+        // The analytic shapes go first: a hit there (a floor, say) shortens the BVH's interval.
+        let ray = Ray { origin, dir };
+        match self.bvh.intersect(&ray, t_min, best_t) {
+            Some(h) => Some(self.triangle_hit(&h)),
+            None => hit,
+        }
+    }
+
+    /// [`World::intersect`] for up to [`crate::accel::PACKET`] rays from one origin (camera
+    /// rays of a pixel block), traced through the BVH together; `out[i]` is exactly what
+    /// `intersect(origin, dirs[i], t_min, t_max)` returns.
+    pub fn intersect_packet(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, out: &mut [Option<Hit>]) {
+        const P: usize = crate::accel::PACKET;
+        assert!(dirs.len() <= P && out.len() == dirs.len(), "World::intersect_packet");
+        let n = dirs.len();
+        let mut rays = [Ray { origin, dir: Vec3::Z }; P];
+        let mut t_hi = [t_max; P];
+        for i in 0..n {
+            rays[i].dir = dirs[i];
+            (t_hi[i], out[i]) = self.intersect_analytic(origin, dirs[i], t_min, t_max);
+        }
+        let mut tri = [None; P];
+        self.bvh.intersect_packet(&rays[..n], &[t_min; P][..n], &t_hi[..n], &mut tri[..n]);
+        for (o, h) in out.iter_mut().zip(&tri) {
+            if let Some(h) = h {
+                *o = Some(self.triangle_hit(h));
+            }
+        }
+    }
+
+    /// The closest analytic shape (sphere, quad, plane) on the ray: its t (or `t_max`) and hit.
+    #[inline]
+    fn intersect_analytic(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> (f32, Option<Hit>) {
         let mut best_t = t_max;
         let mut hit: Option<Hit> = None;
         for s in &self.spheres {
@@ -221,25 +255,26 @@ impl World {
                 }
             }
         }
-        // The analytic shapes go first: a hit there (a floor, say) shortens the BVH's interval.
-        let ray = Ray { origin, dir };
-        if let Some(h) = self.bvh.intersect(&ray, t_min, best_t) {
-            let v = &self.tris[h.prim as usize];
-            let s = &self.tri_shading[h.prim as usize];
-            let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * s.sign;
-            let w = 1.0 - h.u - h.v;
-            let ns = (s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v).normalize_or_zero();
-            let ns = if ns == Vec3::ZERO {
-                ng
-            } else if ns.dot(ng) < 0.0 {
-                -ns
-            } else {
-                ns
-            };
-            let p = v[0] * w + v[1] * h.u + v[2] * h.v;
-            hit = Some(Hit { t: h.t, p, ng, ns, material: s.material, light: s.light });
-        }
-        hit
+        (best_t, hit)
+    }
+
+    /// The surface record of a BVH hit.
+    #[inline]
+    fn triangle_hit(&self, h: &TriHit) -> Hit {
+        let v = &self.tris[h.prim as usize];
+        let s = &self.tri_shading[h.prim as usize];
+        let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * s.sign;
+        let w = 1.0 - h.u - h.v;
+        let ns = (s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v).normalize_or_zero();
+        let ns = if ns == Vec3::ZERO {
+            ng
+        } else if ns.dot(ng) < 0.0 {
+            -ns
+        } else {
+            ns
+        };
+        let p = v[0] * w + v[1] * h.u + v[2] * h.v;
+        Hit { t: h.t, p, ng, ns, material: s.material, light: s.light }
     }
 
     /// Whether anything lies on the ray with t in (t_min, t_max); `dir` must be unit length.

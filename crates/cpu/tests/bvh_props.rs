@@ -3,7 +3,7 @@
 //! huge and tiny coordinates.
 
 use glam::Vec3;
-use illum_cpu::accel::{Bvh, Ray};
+use illum_cpu::accel::{Bvh, Isa, Ray, PACKET};
 use proptest::prelude::*;
 
 /// Brute force with the same watertight test the BVH uses, via a one-triangle BVH.
@@ -40,6 +40,7 @@ proptest! {
         let tris: Vec<[Vec3; 3]> = tris.into_iter().map(|t| t.map(|v| v * scale)).collect();
         let bvh = Bvh::build(&tris);
         prop_assert!(bvh.validate().is_ok());
+        let mut cast = Vec::new();
         for ((ox, oy, oz), (dx, dy, dz), tm) in rays {
             let d = Vec3::new(dx, dy, dz);
             if d.length() < 1e-3 { continue; }
@@ -49,6 +50,24 @@ proptest! {
             let got = bvh.intersect(&ray, 0.0, t_max).map(|h| h.t);
             prop_assert_eq!(got, want);
             prop_assert_eq!(bvh.occluded(&ray, 0.0, t_max), want.is_some());
+            cast.push((ray, t_max));
+        }
+        // Packets: the same rays (mixed origins), and the same directions from the first
+        // ray's origin (one origin: the interval-arithmetic packet test); every lane equals
+        // the single ray, on every ISA.
+        let shared: Vec<(Ray, f32)> = cast.iter().map(|&(r, t)| (Ray { origin: cast[0].0.origin, ..r }, t)).collect();
+        for set in [&cast, &shared] {
+            for chunk in set.chunks(PACKET) {
+                let rays: Vec<Ray> = chunk.iter().map(|c| c.0).collect();
+                let t_max: Vec<f32> = chunk.iter().map(|c| c.1).collect();
+                for isa in Isa::available() {
+                    let mut out = vec![None; chunk.len()];
+                    bvh.intersect_packet_isa(isa, &rays, &vec![0.0; chunk.len()], &t_max, &mut out);
+                    for (i, o) in out.iter().enumerate() {
+                        prop_assert_eq!(*o, bvh.intersect(&rays[i], 0.0, t_max[i]));
+                    }
+                }
+            }
         }
     }
 }

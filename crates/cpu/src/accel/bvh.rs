@@ -35,7 +35,7 @@
 use std::mem::MaybeUninit;
 
 use super::triangle::{self, Hit, RaySpace, TriVerts};
-use super::wide::{Node8, TravRay, Tri4, WIDTH};
+use super::wide::{IaRay, Node8, TravRay, Tri4, WIDTH};
 use super::{Ray, TriHit};
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
@@ -157,6 +157,10 @@ struct Packet {
     t_min: [f32; PACKET],
     t_hi: [f32; PACKET],
     valid: u32,
+    /// The packet's interval bound, where its rays share origin and direction signs.
+    ia: Option<IaRay>,
+    /// Least `t_min` of its rays.
+    t_min_lo: f32,
 }
 
 /// Bits of [`Entry::r`] for `a`; `n <= MAX_LEAF < 16` takes the top four.
@@ -331,8 +335,10 @@ impl Bvh {
             rs: [dummy.0; PACKET],
             tr: [dummy.1; PACKET],
             t_min: [0.0; PACKET],
-            t_hi: [0.0; PACKET],
+            t_hi: [f32::NEG_INFINITY; PACKET],
             valid: 0,
+            ia: None,
+            t_min_lo: f32::INFINITY,
         };
         let mut guard = false;
         for (i, ray) in rays.iter().enumerate() {
@@ -344,10 +350,12 @@ impl Bvh {
             guard |= tr.needs_nan_guard;
             (p.rs[i], p.tr[i], p.t_min[i], p.t_hi[i]) = (rs, tr, lo, hi);
             p.valid |= 1 << i;
+            p.t_min_lo = p.t_min_lo.min(lo);
         }
         if p.valid == 0 {
             return;
         }
+        p.ia = IaRay::bound((0..n).filter(|&i| p.valid & (1 << i) != 0).map(|i| p.tr[i]));
         // The NaN guard is a no-op on rays that don't need it, so one packet-wide choice
         // changes no result.
         let mut best = [None; PACKET];
@@ -517,19 +525,26 @@ impl Bvh {
         if self.tri_count == 0 || t_min.is_nan() || t_max.is_nan() || t_min >= t_max {
             return None;
         }
-        let (rs, tr) = self.ray_setup(ray)?;
-        match (isa, tr.needs_nan_guard) {
+        let (o, d) = (Vec3A::from(ray.origin), Vec3A::from(ray.dir));
+        if !(o.is_finite() && d.is_finite()) {
+            return None;
+        }
+        let inv = Vec3A::ONE / d;
+        // The ray goes to the traversal in registers and its constants are built there:
+        // built here and passed by reference, they cost up to 25% on shadow rays (measured),
+        // depending on how the caller happened to store them (store forwarding).
+        match (isa, !inv.is_finite()) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
             (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe {
-                self.traverse_avx2::<ANY, false>(&rs, &tr, t_min, t_max)
+                self.traverse_avx2::<ANY, false>(o, d, inv, t_min, t_max)
             },
             #[cfg(target_arch = "x86_64")]
             (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe {
-                self.traverse_avx2::<ANY, true>(&rs, &tr, t_min, t_max)
+                self.traverse_avx2::<ANY, true>(o, d, inv, t_min, t_max)
             },
-            (_, false) => self.traverse_baseline::<ANY, false>(&rs, &tr, t_min, t_max),
-            (_, true) => self.traverse_baseline::<ANY, true>(&rs, &tr, t_min, t_max),
+            (_, false) => self.traverse_baseline::<ANY, false>(o, d, inv, t_min, t_max),
+            (_, true) => self.traverse_baseline::<ANY, true>(o, d, inv, t_min, t_max),
         }
     }
 
@@ -538,12 +553,15 @@ impl Bvh {
     #[inline(never)]
     fn traverse_baseline<const ANY: bool, const GUARD: bool>(
         &self,
-        rs: &RaySpace,
-        tr: &TravRay,
+        o: Vec3A,
+        d: Vec3A,
+        inv: Vec3A,
         t_min: f32,
         t_max: f32,
     ) -> Option<(u32, Hit)> {
-        self.traverse::<ANY, GUARD, false>(rs, tr, t_min, t_max)
+        let rs = RaySpace::with_inv(o, d, inv)?;
+        let tr = TravRay::with_inv(o, d, inv, self.pad(o));
+        self.traverse::<ANY, GUARD, false>(&rs, &tr, t_min, t_max)
     }
 
     /// Per-ray constants of the triangle and box tests; `None` for a ray that can hit nothing
@@ -553,10 +571,16 @@ impl Bvh {
         let (o, d) = (Vec3A::from(ray.origin), Vec3A::from(ray.dir));
         let inv = Vec3A::ONE / d;
         let rs = RaySpace::with_inv(o, d, inv)?;
+        Some((rs, TravRay::with_inv(o, d, inv, self.pad(o))))
+    }
+
+    /// Box padding for rays from `o` (see [`PAD_ULPS`]).
+    #[inline(always)]
+    fn pad(&self, o: Vec3A) -> f32 {
         // Upper bound on |x - o| per axis for every vertex and box plane.
         let (lo, hi) = (Vec3A::from_array(self.bounds.0), Vec3A::from_array(self.bounds.1));
         let dist = (lo - o).abs().max((hi - o).abs()).max_element();
-        Some((rs, TravRay::with_inv(o, d, inv, PAD_ULPS * f32::EPSILON * dist)))
+        PAD_ULPS * f32::EPSILON * dist
     }
 
     /// The packet traversal compiled for AVX2.
@@ -593,7 +617,25 @@ impl Bvh {
                 let node = &self.nodes[e.a() as usize];
                 let mut child_rays = [0u32; WIDTH];
                 let mut t_near = [f32::INFINITY; WIDTH];
-                let mut m = rays;
+                // One conservative test for the whole packet where it has a bound; exact
+                // per-ray tests where leaves are hit (so that a leaf is tested only by the
+                // rays that hit its box) or the packet has no bound.
+                let mut per_ray = true;
+                if let Some(ia) = &p.ia {
+                    // Lanes outside the packet hold -inf.
+                    let t_hi = p.t_hi.iter().fold(f32::NEG_INFINITY, |m, &t| if t > m { t } else { m });
+                    let (hit, tn) = ia.test8(node, p.t_min_lo, t_hi);
+                    let leaves = (0..WIDTH).fold(0u32, |m, k| m | u32::from(node.count[k] != 0) << k);
+                    if hit & leaves == 0 {
+                        per_ray = false;
+                        for k in 0..WIDTH {
+                            if (hit >> k) & 1 != 0 {
+                                (child_rays[k], t_near[k]) = (rays, tn[k]);
+                            }
+                        }
+                    }
+                }
+                let mut m = if per_ray { rays } else { 0 };
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
@@ -646,12 +688,15 @@ impl Bvh {
     #[inline(never)]
     unsafe fn traverse_avx2<const ANY: bool, const GUARD: bool>(
         &self,
-        rs: &RaySpace,
-        tr: &TravRay,
+        o: Vec3A,
+        d: Vec3A,
+        inv: Vec3A,
         t_min: f32,
         t_max: f32,
     ) -> Option<(u32, Hit)> {
-        self.traverse::<ANY, GUARD, true>(rs, tr, t_min, t_max)
+        let rs = RaySpace::with_inv(o, d, inv)?;
+        let tr = TravRay::with_inv(o, d, inv, self.pad(o));
+        self.traverse::<ANY, GUARD, true>(&rs, &tr, t_min, t_max)
     }
 
     /// Shared closest-hit / any-hit traversal. Returns the leaf-order slot
@@ -707,8 +752,34 @@ impl Bvh {
                     continue;
                 }
             } else {
-                if self.leaf::<ANY>(cur, rs, t_min, &mut t_hi, &mut best) && ANY {
-                    return best;
+                let first = cur.a() as usize;
+                let n = cur.n() as usize;
+                for b in 0..n.div_ceil(4) {
+                    let blk = &self.blocks[first + b];
+                    let valid = if n - 4 * b >= 4 { 0xF } else { (1u32 << (n - 4 * b)) - 1 };
+                    let c = blk.candidates(rs, valid, t_min, t_hi);
+                    let mut m = c.fast | c.slow;
+                    while m != 0 {
+                        let k = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let slot = ((first + b) * 4 + k) as u32;
+                        // As in `leaf`: the least (t, slot) wins, ties included.
+                        let tie_ok = !ANY && best.is_some_and(|(s, _)| slot < s);
+                        let h = if c.fast & (1 << k) != 0 {
+                            let t = c.t[k];
+                            (t < t_hi || (t == t_hi && tie_ok)).then_some(Hit { t, u: c.u[k], v: c.v[k] })
+                        } else {
+                            let hi = if best.is_some() { t_hi.next_up() } else { t_hi };
+                            triangle::intersect(rs, &blk.lane(k), t_min, hi).filter(|h| h.t < t_hi || tie_ok)
+                        };
+                        if let Some(h) = h {
+                            if ANY {
+                                return Some((slot, h));
+                            }
+                            t_hi = h.t;
+                            best = Some((slot, h));
+                        }
+                    }
                 }
             }
             // Pop the next child that can still hold a closer hit.
@@ -750,6 +821,20 @@ impl Bvh {
                 let k = m.trailing_zeros() as usize;
                 m &= m - 1;
                 let slot = ((first + b) * 4 + k) as u32;
+                if ANY {
+                    // Any hit in (t_min, t_max) will do: fast lanes are hits unless they tie
+                    // with t_max itself.
+                    let h = if c.fast & (1 << k) != 0 {
+                        (c.t[k] < *t_hi).then_some(Hit { t: c.t[k], u: c.u[k], v: c.v[k] })
+                    } else {
+                        triangle::intersect(rs, &blk.lane(k), t_min, *t_hi)
+                    };
+                    if let Some(h) = h {
+                        *best = Some((slot, h));
+                        return true;
+                    }
+                    continue;
+                }
                 // Whether a hit at t beats the best so far (see above).
                 let better = |t: f32, best: &Option<(u32, Hit)>| match best {
                     None => t < *t_hi,
@@ -766,9 +851,6 @@ impl Bvh {
                     *t_hi = h.t;
                     *best = Some((slot, h));
                     found = true;
-                    if ANY {
-                        return true;
-                    }
                 }
             }
         }
@@ -1222,8 +1304,9 @@ mod tests {
         let (mut lo, mut hi) = ([t_min; PACKET], [t_max; PACKET]);
         for i in (0..len).filter(|&i| i != lane) {
             let j = (i as f32 - 7.5) * 2e-3;
-            rays[i] =
-                Ray::new(ray.origin + Vec3::new(j, -j, 0.5 * j) * scale, ray.dir + Vec3::new(-j, 0.3 * j, j) * scale);
+            // Half the packets share the origin (the interval-arithmetic packet test).
+            let o = if h & (1 << 20) != 0 { ray.origin + Vec3::new(j, -j, 0.5 * j) * scale } else { ray.origin };
+            rays[i] = Ray::new(o, ray.dir + Vec3::new(-j, 0.3 * j, j) * scale);
             if i % 5 == 0 {
                 hi[i] = t_max * 0.5;
             }
@@ -1339,10 +1422,10 @@ mod tests {
                 2 => (0.0, rng.range(0.0, 1.5)),
                 _ => (rng.range(0.0, 0.6), rng.range(0.6, 1.2)),
             };
-            let got = isect(&bvh, &ray, t_min, t_max);
+            let got = isect(bvh, &ray, t_min, t_max);
             let want = brute(tris, &ray, t_min, t_max);
             assert_eq!(got.is_some(), want.is_some(), "ray {k} {ray:?} [{t_min}, {t_max}]: bvh {got:?} brute {want:?}");
-            assert_eq!(occl(&bvh, &ray, t_min, t_max), want.is_some(), "occluded, ray {k} {ray:?}");
+            assert_eq!(occl(bvh, &ray, t_min, t_max), want.is_some(), "occluded, ray {k} {ray:?}");
             if let (Some(g), Some(w)) = (got, want) {
                 hits += 1;
                 assert!(!g.t.is_nan() && !g.u.is_nan() && !g.v.is_nan());

@@ -175,6 +175,81 @@ impl TravRay {
     }
 }
 
+/// A packet of rays from one origin whose direction components share their signs, bounded
+/// by interval arithmetic: per axis `1/d` lies in `[inv_lo, inv_hi]` over the packet.
+/// [`IaRay::test8`] is conservative for every ray of the packet *as computed*: each ray's
+/// slab distances are `x * inv_i` with the same rounded `x = plane - origin` (same origin,
+/// same padding), and rounding is monotonic, so `min/max(x * inv_lo, x * inv_hi)` bound them;
+/// a child any ray of the packet hits (by [`TravRay::test8`]) is hit by the packet.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct IaRay {
+    pub org_near: [f32; 3],
+    pub org_far: [f32; 3],
+    pub inv_lo: [f32; 3],
+    pub inv_hi: [f32; 3],
+    pub near: [usize; 3],
+}
+
+impl IaRay {
+    /// The bound of `rays` (all valid: no NaN guard needed), or `None` where they differ in
+    /// origin, padding or direction signs.
+    pub fn bound(rays: impl Iterator<Item = TravRay>) -> Option<IaRay> {
+        let mut ia: Option<IaRay> = None;
+        for r in rays {
+            if r.needs_nan_guard {
+                return None;
+            }
+            match &mut ia {
+                None => {
+                    ia = Some(IaRay {
+                        org_near: r.org_near,
+                        org_far: r.org_far,
+                        inv_lo: r.inv,
+                        inv_hi: r.inv,
+                        near: r.near,
+                    })
+                }
+                Some(b) => {
+                    let bits = |v: [f32; 3]| v.map(f32::to_bits);
+                    if bits(b.org_near) != bits(r.org_near) || bits(b.org_far) != bits(r.org_far) || b.near != r.near {
+                        return None;
+                    }
+                    for a in 0..3 {
+                        b.inv_lo[a] = b.inv_lo[a].min(r.inv[a]);
+                        b.inv_hi[a] = b.inv_hi[a].max(r.inv[a]);
+                    }
+                }
+            }
+        }
+        ia
+    }
+
+    /// Conservative slab test of all eight children for the packet, against
+    /// `[t_min, t_max]` (the least `t_min` and greatest current `t_max` of its rays).
+    #[inline(always)]
+    pub fn test8(&self, n: &Node8, t_min: f32, t_max: f32) -> (u32, [f32; WIDTH]) {
+        let mut mask = 0;
+        let mut t_near = [0.0f32; WIDTH];
+        for half in 0..2 {
+            let r = half * 4..half * 4 + 4;
+            let mut tn = Vec4::splat(t_min);
+            let mut tf = Vec4::splat(t_max);
+            for a in 0..3 {
+                let near = Vec4::from_slice(&n.b[a][self.near[a] & 1][r.clone()]);
+                let far = Vec4::from_slice(&n.b[a][(self.near[a] & 1) ^ 1][r.clone()]);
+                let (lo, hi) = (Vec4::splat(self.inv_lo[a]), Vec4::splat(self.inv_hi[a]));
+                let x = near - Vec4::splat(self.org_near[a]);
+                let y = far - Vec4::splat(self.org_far[a]);
+                tn = max4(tn, min4(x * lo, x * hi));
+                tf = min4(tf, max4(y * lo, y * hi));
+            }
+            mask |= (tn.cmple(tf).bitmask()) << (half * 4);
+            t_near[r].copy_from_slice(&tn.to_array());
+        }
+        (mask, t_near)
+    }
+}
+
 /// `max(acc, t)` lane-wise with SSE `maxps` semantics (`t > acc ? t : acc`) on every target,
 /// so that the portable build agrees with the x86 ones bit for bit.
 #[inline(always)]
