@@ -326,14 +326,10 @@ impl Bvh {
         if self.tri_count == 0 {
             return;
         }
-        let dummy = (
-            RaySpace::with_inv(Vec3A::ZERO, Vec3A::X, Vec3A::X),
-            TravRay::with_inv(Vec3A::ZERO, Vec3A::X, Vec3A::X, 0.0),
-        );
-        let Some(dummy) = dummy.0.map(|rs| (rs, dummy.1)) else { return };
+        let Some(dummy) = RaySpace::with_inv(Vec3A::ZERO, Vec3A::X, Vec3A::X) else { return };
         let mut p = Packet {
-            rs: [dummy.0; PACKET],
-            tr: [dummy.1; PACKET],
+            rs: [dummy; PACKET],
+            tr: [TravRay::with_inv(Vec3A::ZERO, Vec3A::X, Vec3A::X, 0.0); PACKET],
             t_min: [0.0; PACKET],
             t_hi: [f32::NEG_INFINITY; PACKET],
             valid: 0,
@@ -341,21 +337,51 @@ impl Bvh {
             t_min_lo: f32::INFINITY,
         };
         let mut guard = false;
+        // The interval bound, while every ray so far shares origin, padding and signs (kept
+        // in registers: comparing against values just stored stalls on store forwarding).
+        let (mut inv_lo, mut inv_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let mut first: Option<(Vec3A, Vec3A, f32, u32)> = None;
+        let mut ia_ok = true;
         for (i, ray) in rays.iter().enumerate() {
             let (lo, hi) = (t_min[i], t_max[i]);
             if lo.is_nan() || hi.is_nan() || lo >= hi {
                 continue;
             }
-            let Some((rs, tr)) = self.ray_setup(ray) else { continue };
+            // Set up in place (see `dispatch` on why not through a returned pair).
+            let (o, d) = (Vec3A::from(ray.origin), Vec3A::from(ray.dir));
+            let inv = Vec3A::ONE / d;
+            let Some(rs) = RaySpace::with_inv(o, d, inv) else { continue };
+            let pad = self.pad(o);
+            let tr = TravRay::with_inv(o, d, inv, pad);
             guard |= tr.needs_nan_guard;
-            (p.rs[i], p.tr[i], p.t_min[i], p.t_hi[i]) = (rs, tr, lo, hi);
+            (p.t_min[i], p.t_hi[i]) = (lo, hi);
             p.valid |= 1 << i;
             p.t_min_lo = p.t_min_lo.min(lo);
+            match first {
+                None => first = Some((o, d, pad, tr.signs)),
+                Some((o0, _, pad0, s0)) => {
+                    ia_ok &= o.to_array().map(f32::to_bits) == o0.to_array().map(f32::to_bits);
+                    ia_ok &= pad.to_bits() == pad0.to_bits() && tr.signs == s0;
+                }
+            }
+            (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
+            (p.rs[i], p.tr[i]) = (rs, tr);
         }
+        // Same origin and padding: the packet's shifted origins are every ray's.
+        let ia = first.map(|(o, d, pad, _)| {
+            let t = TravRay::with_inv(o, d, Vec3A::ONE, pad);
+            IaRay {
+                org_near: t.org_near,
+                org_far: t.org_far,
+                inv_lo: inv_lo.to_array(),
+                inv_hi: inv_hi.to_array(),
+                near: t.near,
+            }
+        });
         if p.valid == 0 {
             return;
         }
-        p.ia = IaRay::bound((0..n).filter(|&i| p.valid & (1 << i) != 0).map(|i| p.tr[i]));
+        p.ia = ia.filter(|_| ia_ok && !guard);
         // The NaN guard is a no-op on rays that don't need it, so one packet-wide choice
         // changes no result.
         let mut best = [None; PACKET];
@@ -562,16 +588,6 @@ impl Bvh {
         let rs = RaySpace::with_inv(o, d, inv)?;
         let tr = TravRay::with_inv(o, d, inv, self.pad(o));
         self.traverse::<ANY, GUARD, false>(&rs, &tr, t_min, t_max)
-    }
-
-    /// Per-ray constants of the triangle and box tests; `None` for a ray that can hit nothing
-    /// (zero or non-finite direction, non-finite origin).
-    #[inline(always)]
-    fn ray_setup(&self, ray: &Ray) -> Option<(RaySpace, TravRay)> {
-        let (o, d) = (Vec3A::from(ray.origin), Vec3A::from(ray.dir));
-        let inv = Vec3A::ONE / d;
-        let rs = RaySpace::with_inv(o, d, inv)?;
-        Some((rs, TravRay::with_inv(o, d, inv, self.pad(o))))
     }
 
     /// Box padding for rays from `o` (see [`PAD_ULPS`]).

@@ -82,6 +82,8 @@ pub(crate) struct TravRay {
     pub near: [usize; 3],
     /// Some `1/d` is infinite, so `0 * inf = NaN` can occur in the slab test.
     pub needs_nan_guard: bool,
+    /// Sign bits of `d` (bit i: axis i), i.e. `near` as a mask.
+    pub signs: u32,
 }
 
 impl TravRay {
@@ -102,6 +104,7 @@ impl TravRay {
             inv: inv.to_array(),
             near: [neg as usize & 1, (neg as usize >> 1) & 1, (neg as usize >> 2) & 1],
             needs_nan_guard: !inv.is_finite(),
+            signs: neg,
         }
     }
 
@@ -175,7 +178,8 @@ impl TravRay {
     }
 }
 
-/// A packet of rays from one origin whose direction components share their signs, bounded
+/// A packet of rays from one origin whose direction components share their signs (and that
+/// need no NaN guard), bounded
 /// by interval arithmetic: per axis `1/d` lies in `[inv_lo, inv_hi]` over the packet.
 /// [`IaRay::test8`] is conservative for every ray of the packet *as computed*: each ray's
 /// slab distances are `x * inv_i` with the same rounded `x = plane - origin` (same origin,
@@ -191,39 +195,6 @@ pub(crate) struct IaRay {
 }
 
 impl IaRay {
-    /// The bound of `rays` (all valid: no NaN guard needed), or `None` where they differ in
-    /// origin, padding or direction signs.
-    pub fn bound(rays: impl Iterator<Item = TravRay>) -> Option<IaRay> {
-        let mut ia: Option<IaRay> = None;
-        for r in rays {
-            if r.needs_nan_guard {
-                return None;
-            }
-            match &mut ia {
-                None => {
-                    ia = Some(IaRay {
-                        org_near: r.org_near,
-                        org_far: r.org_far,
-                        inv_lo: r.inv,
-                        inv_hi: r.inv,
-                        near: r.near,
-                    })
-                }
-                Some(b) => {
-                    let bits = |v: [f32; 3]| v.map(f32::to_bits);
-                    if bits(b.org_near) != bits(r.org_near) || bits(b.org_far) != bits(r.org_far) || b.near != r.near {
-                        return None;
-                    }
-                    for a in 0..3 {
-                        b.inv_lo[a] = b.inv_lo[a].min(r.inv[a]);
-                        b.inv_hi[a] = b.inv_hi[a].max(r.inv[a]);
-                    }
-                }
-            }
-        }
-        ia
-    }
-
     /// Conservative slab test of all eight children for the packet, against
     /// `[t_min, t_max]` (the least `t_min` and greatest current `t_max` of its rays).
     #[inline(always)]
