@@ -49,6 +49,7 @@ impl Camera {
 
 impl CameraFrame {
     /// Unit direction through the image point (x, y) in pixel units (pixel centres at i + 0.5).
+    #[inline]
     pub fn direction(&self, x: f32, y: f32) -> Vec3 {
         let (w, h) = (self.width as f32, self.height as f32);
         let u = (x / w * 2.0 - 1.0) * self.tan_half * w / h;

@@ -4,6 +4,7 @@ use glam::Vec3;
 
 use super::LightSample;
 
+#[inline]
 pub fn sample(direction: Vec3, irradiance: f32) -> LightSample {
     LightSample { l: -direction, distance: f32::INFINITY, e: irradiance }
 }

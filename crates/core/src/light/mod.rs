@@ -48,6 +48,7 @@ pub struct LightSample {
 impl Light {
     /// L, distance and E at point `x`. None where the light delivers nothing (outside a spot
     /// cone, or at the light's own position).
+    #[inline]
     pub fn sample(&self, x: Vec3) -> Option<LightSample> {
         let s = self.sample_unlimited(x)?;
         match self.range {
@@ -59,6 +60,7 @@ impl Light {
         }
     }
 
+    #[inline]
     fn sample_unlimited(&self, x: Vec3) -> Option<LightSample> {
         match &self.kind {
             LightKind::Point { position, power } => point::sample(*position, *power, x),

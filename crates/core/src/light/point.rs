@@ -5,10 +5,12 @@ use glam::Vec3;
 use super::LightSample;
 
 /// Irradiance Φ/(4πr²) (W/m²) at distance r from an isotropic source of power Φ (W).
+#[inline]
 pub fn irradiance(power: f32, r: f32) -> f32 {
     power / (4.0 * std::f32::consts::PI * r * r)
 }
 
+#[inline]
 pub fn sample(position: Vec3, power: f32, x: Vec3) -> Option<LightSample> {
     let d = position - x;
     let r = d.length();

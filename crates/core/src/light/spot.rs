@@ -21,12 +21,14 @@ pub enum Falloff {
 }
 
 /// smoothstep(e0, e1, x) = t²(3 − 2t), t = clamp((x − e0)/(e1 − e0), 0, 1).
+#[inline]
 pub fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
     let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }
 
 /// The spot attenuation factor for cos α = −I·D (dimensionless), 0 outside the cone.
+#[inline]
 pub fn spot_factor(cos_alpha: f32, cutoff: f32, exponent: f32, falloff: Falloff) -> f32 {
     let cos_theta = cutoff.cos();
     match falloff {
@@ -42,6 +44,7 @@ pub fn spot_factor(cos_alpha: f32, cutoff: f32, exponent: f32, falloff: Falloff)
     }
 }
 
+#[inline]
 pub fn sample(
     position: Vec3,
     direction: Vec3,

@@ -15,6 +15,7 @@ use glam::{Vec2, Vec3};
 use super::{pdf_cos_power, sample_cos_power};
 
 /// max(N·H, 0)^n, the lecture's half-vector lobe. Zero when V + L = 0 (H undefined).
+#[inline]
 pub fn blinn_phong_lobe(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
     let h = v + l;
     let len = h.length();
@@ -26,12 +27,14 @@ pub fn blinn_phong_lobe(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
 }
 
 /// The normalisation (n+2)(n+4)/(8π(2^(−n/2) + n)), 1/sr.
+#[inline]
 pub fn blinn_phong_norm(shininess: f32) -> f32 {
     let n = shininess;
     (n + 2.0) * (n + 4.0) / (8.0 * std::f32::consts::PI * ((-n / 2.0).exp2() + n))
 }
 
 /// (n+2)(n+4)/(8π(2^(−n/2) + n)) · max(N·H, 0)^n (1/sr): the normalised lobe without ρs.
+#[inline]
 pub fn blinn_phong_f(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
     blinn_phong_norm(shininess) * blinn_phong_lobe(n, l, v, shininess)
 }

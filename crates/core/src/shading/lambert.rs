@@ -8,6 +8,7 @@ use glam::{Vec2, Vec3};
 use super::{pdf_cos_power, sample_cos_power};
 
 /// f_d = ρd/π, independent of direction.
+#[inline]
 pub fn lambert_f(rho_d: Vec3) -> Vec3 {
     rho_d * std::f32::consts::FRAC_1_PI
 }

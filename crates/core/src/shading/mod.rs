@@ -144,6 +144,7 @@ impl std::ops::AddAssign for Terms {
 }
 
 /// The physical specular BRDF value f_s without ρs (1/sr), for the material's model.
+#[inline]
 pub fn specular_f(model: Model, n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
     match model {
         Model::Lambert => 0.0,
@@ -153,6 +154,7 @@ pub fn specular_f(model: Model, n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f3
 }
 
 /// The lecture's unnormalised specular lobe spec_i (dimensionless), 0 where N·L ≤ 0.
+#[inline]
 pub fn specular_lobe(model: Model, n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
     if n.dot(l) <= 0.0 {
         return 0.0;
@@ -165,6 +167,7 @@ pub fn specular_lobe(model: Model, n: Vec3, l: Vec3, v: Vec3, shininess: f32) ->
 }
 
 /// The full physical BRDF f = ρd/π + ρs·f_s (1/sr), per channel; excludes the cosine.
+#[inline]
 pub fn brdf(m: &Material, n: Vec3, l: Vec3, v: Vec3) -> Vec3 {
     lambert::lambert_f(m.diffuse) + m.specular * specular_f(m.model, n, l, v, m.shininess)
 }
@@ -172,6 +175,7 @@ pub fn brdf(m: &Material, n: Vec3, l: Vec3, v: Vec3) -> Vec3 {
 /// What light i adds at a shading point: E = irradiance on a surface facing the light (W/m²),
 /// `c_light` its colour, `s` the visibility S_i ∈ [0, 1].
 #[allow(clippy::too_many_arguments)]
+#[inline]
 pub fn light_terms(m: &Material, conv: Convention, n: Vec3, v: Vec3, l: Vec3, e: f32, c_light: Vec3, s: f32) -> Terms {
     let n_dot_l = n.dot(l).max(0.0);
     match conv {
@@ -196,6 +200,7 @@ pub fn light_terms(m: &Material, conv: Convention, n: Vec3, v: Vec3, l: Vec3, e:
 
 /// The global ambient term: (ρa/π)·E_a·C_a·A (physical) or C_a·C_amb·ρa·E_a·A (lecture).
 /// `e_a` is E_a per RGB channel (W/m²), `c_a` the ambient colour, `a` the occlusion factor A(x).
+#[inline]
 pub fn ambient_term(m: &Material, conv: Convention, e_a: Vec3, c_a: Vec3, a: f32) -> Vec3 {
     match conv {
         Convention::Physical => m.ambient * std::f32::consts::FRAC_1_PI * e_a * c_a * a,
@@ -204,12 +209,14 @@ pub fn ambient_term(m: &Material, conv: Convention, e_a: Vec3, c_a: Vec3, a: f32
 }
 
 /// R = 2(N·L)N − L, the mirror direction of L about N.
+#[inline]
 pub fn reflect(l: Vec3, n: Vec3) -> Vec3 {
     2.0 * n.dot(l) * n - l
 }
 
 /// An orthonormal basis (t, b) with t × b = n, for unit n (Duff et al. 2017, "Building an
 /// Orthonormal Basis, Revisited": branchless and exact).
+#[inline]
 pub fn basis(n: Vec3) -> (Vec3, Vec3) {
     let sign = 1f32.copysign(n.z);
     let a = -1.0 / (sign + n.z);

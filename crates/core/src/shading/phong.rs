@@ -14,6 +14,7 @@ use glam::{Vec2, Vec3};
 use super::{pdf_cos_power, reflect, sample_cos_power};
 
 /// max(V·R, 0)^n, the lecture's cosine lobe.
+#[inline]
 pub fn phong_lobe(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
     let r = reflect(l, n);
     let v_dot_r = v.dot(r).clamp(0.0, 1.0);
@@ -21,6 +22,7 @@ pub fn phong_lobe(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
 }
 
 /// (n+2)/(2π) · max(V·R, 0)^n (1/sr): the normalised lobe without ρs.
+#[inline]
 pub fn phong_f(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
     (shininess + 2.0) / (2.0 * std::f32::consts::PI) * phong_lobe(n, l, v, shininess)
 }
