@@ -211,18 +211,20 @@ where
     // One BLOCK×BLOCK block of pixels at a time, its camera rays (pixel by pixel, sample by
     // sample) cast in packets. Each sample draws from its own (seed, pixel, sample) stream
     // and each pixel sums its samples in order, so the image is the same as ray by ray.
-    let mut batch: Vec<(usize, Vec3, Rng)> = Vec::with_capacity(P);
-    let flush = |batch: &mut Vec<(usize, Vec3, Rng)>, sums: &mut [T], rays: &mut u64| {
-        let dirs: [Vec3; P] = std::array::from_fn(|i| batch.get(i).map_or(Vec3::Z, |b| b.1));
-        let mut rngs: Vec<Rng> = batch.iter().map(|b| b.2.clone()).collect();
-        let mut out = [T::default(); P];
-        let n = batch.len();
-        *rays += n as u64;
-        sample(frame.origin, &dirs[..n], &mut rngs, rays, &mut out[..n]);
-        for (b, v) in batch.iter().zip(out) {
-            sums[b.0] += v;
+    // The pending packet: pixel slot, direction and sample stream of each ray (no
+    // allocation per packet).
+    let mut slot = [0usize; P];
+    let mut dirs = [Vec3::Z; P];
+    let mut rngs: [Rng; P] = std::array::from_fn(|_| Rng::new(0, 0, 0));
+    let mut out = [T::default(); P];
+    let mut n = 0usize;
+    let mut flush = |n: &mut usize, slot: &[usize; P], dirs: &[Vec3; P], rngs: &mut [Rng; P], sums: &mut [T], rays: &mut u64| {
+        *rays += *n as u64;
+        sample(frame.origin, &dirs[..*n], &mut rngs[..*n], rays, &mut out[..*n]);
+        for (&k, v) in slot[..*n].iter().zip(&out[..*n]) {
+            sums[k] += *v;
         }
-        batch.clear();
+        *n = 0;
     };
     for by in (y0..y1).step_by(BLOCK as usize) {
         for bx in (x0..x1).step_by(BLOCK as usize) {
@@ -239,16 +241,18 @@ where
                         } else {
                             stratified_2d(s, spp, crate::sampling::mix64(pixel ^ scene.render.seed) as u32, &mut rng)
                         };
-                        let dir = frame.direction(x as f32 + off.x, y as f32 + off.y);
-                        batch.push((((y - y0) * tw + (x - x0)) as usize, dir, rng));
-                        if batch.len() == P {
-                            flush(&mut batch, &mut sums, rays);
+                        dirs[n] = frame.direction(x as f32 + off.x, y as f32 + off.y);
+                        slot[n] = ((y - y0) * tw + (x - x0)) as usize;
+                        rngs[n] = rng;
+                        n += 1;
+                        if n == P {
+                            flush(&mut n, &slot, &dirs, &mut rngs, &mut sums, rays);
                         }
                     }
                 }
             }
-            if !batch.is_empty() {
-                flush(&mut batch, &mut sums, rays);
+            if n > 0 {
+                flush(&mut n, &slot, &dirs, &mut rngs, &mut sums, rays);
             }
         }
     }
