@@ -218,14 +218,15 @@ where
     let mut rngs: [Rng; P] = std::array::from_fn(|_| Rng::new(0, 0, 0));
     let mut out = [T::default(); P];
     let mut n = 0usize;
-    let mut flush = |n: &mut usize, slot: &[usize; P], dirs: &[Vec3; P], rngs: &mut [Rng; P], sums: &mut [T], rays: &mut u64| {
-        *rays += *n as u64;
-        sample(frame.origin, &dirs[..*n], &mut rngs[..*n], rays, &mut out[..*n]);
-        for (&k, v) in slot[..*n].iter().zip(&out[..*n]) {
-            sums[k] += *v;
-        }
-        *n = 0;
-    };
+    let mut flush =
+        |n: &mut usize, slot: &[usize; P], dirs: &[Vec3; P], rngs: &mut [Rng; P], sums: &mut [T], rays: &mut u64| {
+            *rays += *n as u64;
+            sample(frame.origin, &dirs[..*n], &mut rngs[..*n], rays, &mut out[..*n]);
+            for (&k, v) in slot[..*n].iter().zip(&out[..*n]) {
+                sums[k] += *v;
+            }
+            *n = 0;
+        };
     for by in (y0..y1).step_by(BLOCK as usize) {
         for bx in (x0..x1).step_by(BLOCK as usize) {
             if cancelled() {

@@ -350,6 +350,9 @@ impl Bvh {
             // Set up in place (see `dispatch` on why not through a returned pair).
             let (o, d) = (Vec3A::from(ray.origin), Vec3A::from(ray.dir));
             let inv = Vec3A::ONE / d;
+            if !(o.is_finite() && d.is_finite() && self.hits_bounds(o, d, inv, lo, hi)) {
+                continue; // it can hit nothing (see `hits_bounds`)
+            }
             let Some(rs) = RaySpace::with_inv(o, d, inv) else { continue };
             let pad = self.pad(o);
             let tr = TravRay::with_inv(o, d, inv, pad);
@@ -556,6 +559,9 @@ impl Bvh {
             return None;
         }
         let inv = Vec3A::ONE / d;
+        if !self.hits_bounds(o, d, inv, t_min, t_max) {
+            return None;
+        }
         // The ray goes to the traversal in registers and its constants are built there:
         // built here and passed by reference, they cost up to 25% on shadow rays (measured),
         // depending on how the caller happened to store them (store forwarding).
@@ -588,6 +594,26 @@ impl Bvh {
         let rs = RaySpace::with_inv(o, d, inv)?;
         let tr = TravRay::with_inv(o, d, inv, self.pad(o));
         self.traverse::<ANY, GUARD, false>(&rs, &tr, t_min, t_max)
+    }
+
+    /// The traversal's padded slab test on the box of the whole tree: a ray that misses it
+    /// misses every child of the root (their boxes lie inside it, and the slab distances are
+    /// monotonic in the planes), so skipping the traversal changes no result; it saves the
+    /// setup for the many rays that pass the mesh by (most shadow rays of a floor).
+    #[inline(always)]
+    fn hits_bounds(&self, o: Vec3A, d: Vec3A, inv: Vec3A, t_min: f32, t_max: f32) -> bool {
+        let pad = Vec3A::splat(self.pad(o)).copysign(d);
+        let (lo, hi) = (Vec3A::from_array(self.bounds.0), Vec3A::from_array(self.bounds.1));
+        // Near planes by the sign bit, as `TravRay` picks them (-0 counts as negative).
+        let m = d.is_negative_bitmask();
+        let neg = glam::BVec3A::new(m & 1 != 0, m & 2 != 0, m & 4 != 0);
+        let (near, far) = (Vec3A::select(neg, hi, lo), Vec3A::select(neg, lo, hi));
+        let t0 = (near - (o + pad)) * inv;
+        let t1 = (far - (o - pad)) * inv;
+        // 0 * inf = NaN (parallel ray, origin on a plane): that axis does not constrain.
+        let t0 = Vec3A::select(t0.cmpeq(t0), t0, Vec3A::NEG_INFINITY);
+        let t1 = Vec3A::select(t1.cmpeq(t1), t1, Vec3A::INFINITY);
+        t_min.max(t0.max_element()) <= t_max.min(t1.min_element())
     }
 
     /// Box padding for rays from `o` (see [`PAD_ULPS`]).
