@@ -52,6 +52,20 @@ fn benches(c: &mut Criterion) {
                 .count()
         })
     });
+    g.bench_function("illum closest (primary, 16-ray packets)", |b| {
+        let mut out = [None; illum_cpu::accel::PACKET];
+        b.iter(|| {
+            let mut hits = 0;
+            for p in primary.chunks(illum_cpu::accel::PACKET) {
+                let rays: Vec<Ray> = p.iter().map(|r| Ray { origin: r.origin, dir: r.dir }).collect();
+                let t_min = vec![0.0; p.len()];
+                let t_max: Vec<f32> = p.iter().map(|r| r.t_max).collect();
+                bvh.intersect_packet(&rays, &t_min, &t_max, &mut out[..p.len()]);
+                hits += out[..p.len()].iter().filter(|h| h.is_some()).count();
+            }
+            hits
+        })
+    });
     g.bench_function("illum any (shadow)", |b| {
         b.iter(|| shadow.iter().filter(|r| bvh.occluded(&Ray { origin: r.origin, dir: r.dir }, 0.0, r.t_max)).count())
     });
