@@ -115,12 +115,11 @@ pub enum Isa {
 impl Isa {
     /// The instruction sets this CPU can run, `Baseline` first.
     pub fn available() -> Vec<Isa> {
-        let mut v = vec![Isa::Baseline];
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            v.push(Isa::Avx2);
-        }
-        v
+        let avx2 = std::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        [Some(Isa::Baseline), avx2.then_some(Isa::Avx2)].into_iter().flatten().collect()
     }
 }
 
