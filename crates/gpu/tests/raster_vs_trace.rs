@@ -103,3 +103,13 @@ fn raster_matches_trace_on_the_bunny_mesh() {
         Err(e) => eprintln!("SKIP: raster_matches_trace_on_the_bunny_mesh: {e}"),
     }
 }
+
+#[test]
+fn raster_matches_trace_with_a_gltf_light_range() {
+    // KHR_lights_punctual's range window, E × clamp(1 − (d/range)⁴, 0, 1), on the key light
+    // and the spot: the falloff crosses the floor and the spheres.
+    let mut s = prepare(illum_core::demo::load("spheres").expect("demo"), 320, 180);
+    s.lights[0].range = Some(8.0);
+    s.lights[1].range = Some(5.0);
+    check("spheres-range", s);
+}

@@ -368,7 +368,16 @@ fn read_light(t: &Table) -> Result<Light, SceneError> {
             }
         }
     };
-    let l = Light { kind, color: t.color("color", Vec3::ONE)?, shadows: t.bool("shadows", true)?, range: None };
+    // glTF's KHR_lights_punctual range, for point and spot lights (docs/scene-format.md).
+    let range = if t.has("range") {
+        if matches!(kind, LightKind::Directional { .. }) {
+            return Err(t.err("range", "applies only to point and spot lights"));
+        }
+        Some(t.num_in("range", None, "> 0 (scene units)", |x| x > 0.0 && x.is_finite())? as f32)
+    } else {
+        None
+    };
+    let l = Light { kind, color: t.color("color", Vec3::ONE)?, shadows: t.bool("shadows", true)?, range };
     t.finish()?;
     Ok(l)
 }

@@ -166,6 +166,9 @@ pub fn to_toml(s: &Scene) -> String {
             }
         }
         let _ = writeln!(o, "color = {}\nshadows = {}", v(l.color), l.shadows);
+        if let Some(r) = l.range {
+            let _ = writeln!(o, "range = {}", f(r));
+        }
     }
     o
 }
@@ -187,5 +190,23 @@ mod tests {
             assert_eq!(a.lights, b.lights);
             assert_eq!(text, super::to_toml(&b), "{name}: not a fixed point");
         }
+    }
+
+    #[test]
+    fn a_light_range_round_trips_and_directional_lights_refuse_it() {
+        let mut a = crate::demo::load("spheres").unwrap();
+        a.lights[0].range = Some(7.25);
+        let text = super::to_toml(&a);
+        assert!(text.contains("range = 7.25"), "{text}");
+        let b = load_str(&text, "saved.toml", Format::Toml, None).unwrap();
+        assert_eq!(a.lights, b.lights);
+        let cam = "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n";
+        let bad =
+            format!("{cam}[[light]]\ntype = \"directional\"\ndirection = [0, -1, 0]\nirradiance = 1\nrange = 3\n");
+        let e = load_str(&bad, "bad.toml", Format::Toml, None).unwrap_err().to_string();
+        assert!(e.contains("range") && e.contains("point and spot"), "{e}");
+        let bad = format!("{cam}[[light]]\ntype = \"point\"\nposition = [0, 1, 0]\npower = 1\nrange = 0\n");
+        let e = load_str(&bad, "bad.toml", Format::Toml, None).unwrap_err().to_string();
+        assert!(e.contains("range") && e.contains("> 0"), "{e}");
     }
 }

@@ -82,9 +82,10 @@ crate::gpu_struct! {
         pub shadows: u32,
         /// first layer of its shadow views in the shadow-map array
         pub shadow_layer: u32,
-        /// 0 (no shadow map), 1 (one view) or 6 (a cube)
+        /// 0 (no shadow map), 1 (one view), 6 (a cube) or CASCADES (a directional light's)
         pub shadow_count: u32,
-        pub _pad0: u32,
+        /// glTF's range (scene units): E × clamp(1 − (d/range)⁴, 0, 1); 0 = unlimited
+        pub range: f32,
         pub _pad1: u32,
     }
 }
@@ -121,7 +122,12 @@ impl From<&Material> for GpuMaterial {
 
 impl From<&Light> for GpuLight {
     fn from(l: &Light) -> Self {
-        let mut g = GpuLight { color: l.color.into(), shadows: l.shadows as u32, ..Default::default() };
+        let mut g = GpuLight {
+            color: l.color.into(),
+            shadows: l.shadows as u32,
+            range: l.range.unwrap_or(0.0),
+            ..Default::default()
+        };
         match &l.kind {
             LightKind::Point { position, power } => {
                 g.kind = LIGHT_POINT;

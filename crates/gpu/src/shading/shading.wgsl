@@ -132,7 +132,18 @@ fn light_sample(light: GpuLight, x: vec3<f32>) -> LightSample {
             return out;
         }
     }
-    return LightSample(i, d, irradiance(light.power, d) * k, true);
+    var e = irradiance(light.power, d) * k;
+    if light.range > 0.0 {
+        // glTF's range window (Rust: Light::sample), E × clamp(1 − (d/range)⁴, 0, 1).
+        let q = d / light.range;
+        let q2 = q * q;
+        let w = clamp(1.0 - q2 * q2, 0.0, 1.0);
+        if !(w > 0.0) {
+            return out;
+        }
+        e *= w;
+    }
+    return LightSample(i, d, e, true);
 }
 
 // Reflected radiance split by term, W/(m²·sr) (Rust: shading::Terms).
