@@ -7,6 +7,7 @@
 //! engine does and what differs from the CPU `trace` engine.
 
 pub mod context;
+mod fullscreen;
 pub mod layout;
 pub mod raster;
 pub mod shading;

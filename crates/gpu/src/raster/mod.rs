@@ -787,36 +787,7 @@ impl<'g> Raster<'g> {
                     resource: wgpu::BindingResource::TextureView(&ms_color),
                 }],
             });
-            let rpl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("resolve"),
-                bind_group_layouts: &[Some(&rlayout)],
-                immediate_size: 0,
-            });
-            let pipe = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("resolve"),
-                layout: Some(&rpl),
-                vertex: wgpu::VertexState {
-                    module: &rmod,
-                    entry_point: Some("vs_fullscreen"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: Default::default(),
-                depth_stencil: None,
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &rmod,
-                    entry_point: Some("fs_resolve"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: HDR_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
+            let pipe = crate::fullscreen::pipeline(device, "resolve", &rmod, &rlayout, "fs_resolve", HDR_FORMAT, &[]);
             (resolved, Some((pipe, rbg)))
         } else {
             (ms_color_tex, None)
@@ -1106,44 +1077,11 @@ impl<'g> Raster<'g> {
 
     /// Copies the HDR target to the CPU.
     pub fn read_back(&self) -> Result<Image, GpuError> {
-        let (w, h) = (self.width, self.height);
-        let texel = 16u32; // Rgba32Float
-        let row = (w * texel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let buf = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback"),
-            size: row as u64 * h as u64,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
-        enc.copy_texture_to_buffer(
-            self.resolved.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buf,
-                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(h) },
-            },
-            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
-        );
-        self.gpu.queue.submit([enc.finish()]);
-        let slice = buf.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.wait()?;
-        rx.recv().map_err(|e| GpuError::Device(e.to_string()))?.map_err(|e| GpuError::Device(e.to_string()))?;
-        let bytes = slice.get_mapped_range().map_err(|e| GpuError::Device(e.to_string()))?;
-        let mut img = Image::new(w, h);
-        for y in 0..h {
-            let line: &[f32] = bytemuck::cast_slice(&bytes[(y * row) as usize..(y * row + w * texel) as usize]);
-            for x in 0..w {
-                let p = &line[(x * 4) as usize..(x * 4 + 3) as usize];
-                img.set(x, y, Vec3::new(p[0], p[1], p[2]));
-            }
-        }
-        drop(bytes);
-        buf.unmap();
-        Ok(img)
+        let bytes = crate::fullscreen::read_texture(self.gpu, &self.resolved, 16)?; // Rgba32Float
+                                                                                    // A Vec<u8> need not be 4-byte aligned: decode each f32 from its bytes.
+        let f = |b: &[u8]| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
+        let pixels = bytes.chunks_exact(16).map(|p| Vec3::new(f(&p[0..4]), f(&p[4..8]), f(&p[8..12]))).collect();
+        Ok(Image { width: self.width, height: self.height, pixels })
     }
 }
 
