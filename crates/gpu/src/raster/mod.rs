@@ -1111,14 +1111,7 @@ pub struct RasterOutput {
 pub fn render_layers(scene: &Scene) -> Result<(Image, NamedImages, f64, String), GpuError> {
     let t0 = Instant::now();
     let gpu = Gpu::new()?;
-    let oom = gpu.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-    let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let out = Raster::new(&gpu, scene).and_then(|mut r| r.render_layers());
-    let caught = pollster::block_on(validation.pop()).or(pollster::block_on(oom.pop()));
-    if let Some(e) = caught {
-        return Err(GpuError::Device(e.to_string()));
-    }
-    let (beauty, layers) = out?;
+    let (beauty, layers) = catching_device_errors(&gpu, || Raster::new(&gpu, scene)?.render_layers())?;
     Ok((beauty, layers, t0.elapsed().as_secs_f64(), gpu.adapter_name.clone()))
 }
 
@@ -1126,17 +1119,21 @@ pub fn render_layers(scene: &Scene) -> Result<(Image, NamedImages, f64, String),
 pub fn render(scene: &Scene) -> Result<RasterOutput, GpuError> {
     let t0 = Instant::now();
     let gpu = Gpu::new()?;
-    // wgpu reports validation and out-of-memory errors through error scopes; uncaught, they
-    // would panic. A scene too large for the adapter thus becomes an error value.
+    let image = catching_device_errors(&gpu, || Raster::new(&gpu, scene)?.render())?;
+    Ok(RasterOutput { image, seconds: t0.elapsed().as_secs_f64(), adapter: gpu.adapter_name.clone() })
+}
+
+/// Runs `f` with wgpu's validation and out-of-memory errors caught: reported through error
+/// scopes, uncaught they would panic. A scene too large for the adapter thus becomes an error.
+fn catching_device_errors<T>(gpu: &Gpu, f: impl FnOnce() -> Result<T, GpuError>) -> Result<T, GpuError> {
     let oom = gpu.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
     let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let image = Raster::new(&gpu, scene).and_then(|r| r.render());
+    let out = f();
     let caught = pollster::block_on(validation.pop()).or(pollster::block_on(oom.pop()));
     if let Some(e) = caught {
         return Err(GpuError::Device(e.to_string()));
     }
-    let image = image?;
-    Ok(RasterOutput { image, seconds: t0.elapsed().as_secs_f64(), adapter: gpu.adapter_name.clone() })
+    out
 }
 
 #[cfg(test)]

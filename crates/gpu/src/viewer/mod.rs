@@ -558,23 +558,28 @@ impl App {
         self.status = "taking a screenshot…".into();
     }
 
-    fn finish(&mut self, ctx: &egui::Context, shot: Option<Result<PathBuf, String>>) {
+    /// What this run measured.
+    fn view_report(&self, screenshot: Option<PathBuf>) -> ViewReport {
         let (r, f) = self.timing();
+        ViewReport {
+            adapter: self.gpu.adapter_name.clone(),
+            view_width: self.view_size.0,
+            view_height: self.view_size.1,
+            frames: self.frames,
+            mean_frame_s: f,
+            mean_raster_s: r,
+            full_raster_s: self.full_time,
+            interactive_scale: if self.adaptive && self.full_time > FRAME_BUDGET_S { self.fast_scale } else { 1 },
+            screenshot,
+            trace_s: self.trace_result.as_ref().map(|t| t.seconds),
+            trace_vs_raster: self.trace_result.as_ref().and_then(|t| t.metrics),
+        }
+    }
+
+    fn finish(&mut self, ctx: &egui::Context, shot: Option<Result<PathBuf, String>>) {
         let result = match shot {
             Some(Err(e)) => Err(e),
-            other => Ok(ViewReport {
-                adapter: self.gpu.adapter_name.clone(),
-                view_width: self.view_size.0,
-                view_height: self.view_size.1,
-                frames: self.frames,
-                mean_frame_s: f,
-                mean_raster_s: r,
-                full_raster_s: self.full_time,
-                interactive_scale: if self.adaptive && self.full_time > FRAME_BUDGET_S { self.fast_scale } else { 1 },
-                screenshot: other.and_then(|s| s.ok()),
-                trace_s: self.trace_result.as_ref().map(|t| t.seconds),
-                trace_vs_raster: self.trace_result.as_ref().and_then(|t| t.metrics),
-            }),
+            other => Ok(self.view_report(other.and_then(|s| s.ok()))),
         };
         if let Ok(mut rep) = self.report.lock() {
             *rep = Some(result);
@@ -792,20 +797,7 @@ impl eframe::App for App {
         }
         if let Ok(mut rep) = self.report.lock() {
             if rep.is_none() {
-                let (r, f) = self.timing();
-                *rep = Some(Ok(ViewReport {
-                    adapter: self.gpu.adapter_name.clone(),
-                    view_width: self.view_size.0,
-                    view_height: self.view_size.1,
-                    frames: self.frames,
-                    mean_frame_s: f,
-                    mean_raster_s: r,
-                    full_raster_s: self.full_time,
-                    interactive_scale: self.fast_scale,
-                    screenshot: None,
-                    trace_s: self.trace_result.as_ref().map(|t| t.seconds),
-                    trace_vs_raster: self.trace_result.as_ref().and_then(|t| t.metrics),
-                }));
+                *rep = Some(Ok(self.view_report(None)));
             }
         }
     }
