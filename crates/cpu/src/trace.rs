@@ -66,6 +66,7 @@ impl<'a> Tracer<'a> {
     }
 
     /// S_i for light `light` seen from `p` along unit `l` at distance `dist`.
+    #[inline(always)]
     fn visible(&self, light: &Light, hit: &Hit, ng: Vec3, l: Vec3, dist: f32, rays: &mut u64) -> bool {
         if !light.shadows {
             return true;

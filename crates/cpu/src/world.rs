@@ -183,6 +183,7 @@ impl World {
     }
 
     /// A ray origin moved off the surface at `p` (normal `ng`) to the side `dir` leaves to.
+    #[inline(always)]
     pub fn offset(&self, p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
         let e = OFFSET_REL * (p.abs().max_element() + 1e-2 * self.scale);
         if ng.dot(dir) >= 0.0 {
@@ -226,7 +227,7 @@ impl World {
     }
 
     /// The closest analytic shape (sphere, quad, plane) on the ray: its t (or `t_max`) and hit.
-    #[inline]
+    #[inline(always)]
     fn intersect_analytic(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> (f32, Option<Hit>) {
         let mut best_t = t_max;
         let mut hit: Option<Hit> = None;
@@ -259,7 +260,7 @@ impl World {
     }
 
     /// The surface record of a BVH hit.
-    #[inline]
+    #[inline(always)]
     fn triangle_hit(&self, h: &TriHit) -> Hit {
         let v = &self.tris[h.prim as usize];
         let s = &self.tri_shading[h.prim as usize];
@@ -278,6 +279,9 @@ impl World {
     }
 
     /// Whether anything lies on the ray with t in (t_min, t_max); `dir` must be unit length.
+    /// Always inlined, for the same reason as `illum_core::shading::light_terms`: its vector
+    /// arguments would go through memory and stall.
+    #[inline(always)]
     pub fn occluded(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
         for s in &self.spheres {
             if intersect_sphere(s.center, s.radius, origin, dir, t_min, t_max).is_some() {
@@ -468,6 +472,7 @@ impl Emitter {
 /// Ray–sphere roots in a form that keeps precision far from the sphere (Haines et al.,
 /// "Precision Improvements for Ray/Sphere Intersection", Ray Tracing Gems 2019): the
 /// discriminant is computed from the perpendicular offset, not as b² − c.
+#[inline(always)]
 fn intersect_sphere(c: Vec3, r: f32, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> Option<f32> {
     let f = o - c;
     let b = -f.dot(d);
@@ -495,6 +500,7 @@ fn intersect_sphere(c: Vec3, r: f32, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -
     }
 }
 
+#[inline(always)]
 fn intersect_quad(q: &Quad, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> Option<(f32, Vec3)> {
     let n = q.n_scaled;
     let denom = d.dot(n);

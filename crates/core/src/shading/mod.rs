@@ -174,8 +174,12 @@ pub fn brdf(m: &Material, n: Vec3, l: Vec3, v: Vec3) -> Vec3 {
 
 /// What light i adds at a shading point: E = irradiance on a surface facing the light (W/m²),
 /// `c_light` its colour, `s` the visibility S_i ∈ [0, 1].
+///
+/// Always inlined: called per light per shading point, and called it stalls on its vector
+/// arguments (stored piecewise by the caller, loaded whole: no store forwarding), measured
+/// at a third of its cost.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub fn light_terms(m: &Material, conv: Convention, n: Vec3, v: Vec3, l: Vec3, e: f32, c_light: Vec3, s: f32) -> Terms {
     let n_dot_l = n.dot(l).max(0.0);
     match conv {
