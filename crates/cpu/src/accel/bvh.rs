@@ -601,6 +601,21 @@ impl Bvh {
     /// setup for the many rays that pass the mesh by (most shadow rays of a floor).
     #[inline(always)]
     fn hits_bounds(&self, o: Vec3A, d: Vec3A, inv: Vec3A, t_min: f32, t_max: f32) -> bool {
+        if inv.is_finite() {
+            // The common case, in fewer operations: no NaN can arise (finite times finite),
+            // and the box grown by twice the traversal's pad on both sides needs no choice of
+            // near and far planes by direction sign (min/max does it). Twice: the traversal
+            // forms `plane - (o ± pad)`, this `(plane - o) ∓ 2·pad`; the extra pad (≥ 16 ulps
+            // of the distances involved) covers the difference in rounding, so this box
+            // contains every box the traversal tests at the root.
+            let (lo, hi) = (Vec3A::from_array(self.bounds.0) - o, Vec3A::from_array(self.bounds.1) - o);
+            let pad = Vec3A::splat(2.0 * PAD_ULPS * f32::EPSILON * max3(lo.abs().max(hi.abs())));
+            let (ta, tb) = ((lo - pad) * inv, (hi + pad) * inv);
+            let (tn, tf) = (max3(ta.min(tb)), min3(ta.max(tb)));
+            let tn = if tn > t_min { tn } else { t_min };
+            let tf = if tf < t_max { tf } else { t_max };
+            return tn <= tf;
+        }
         let pad = Vec3A::splat(self.pad(o)).copysign(d);
         let (lo, hi) = (Vec3A::from_array(self.bounds.0), Vec3A::from_array(self.bounds.1));
         // Near planes by the sign bit, as `TravRay` picks them (-0 counts as negative).
@@ -897,6 +912,21 @@ impl Bvh {
         }
         found
     }
+}
+
+/// Largest component (no NaN handling: callers pass none).
+#[inline(always)]
+fn max3(v: Vec3A) -> f32 {
+    let (x, y, z) = (v.x, v.y, v.z);
+    let m = if y > x { y } else { x };
+    if z > m { z } else { m }
+}
+
+#[inline(always)]
+fn min3(v: Vec3A) -> f32 {
+    let (x, y, z) = (v.x, v.y, v.z);
+    let m = if y < x { y } else { x };
+    if z < m { z } else { m }
 }
 
 /// The eight-child slab test on the instruction set `AVX2` names.
