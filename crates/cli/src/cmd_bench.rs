@@ -12,7 +12,7 @@ pixel centre, one shadow ray per primary hit and light facing it, 16 cosine-dist
 (length ambient.occlusion_distance, or 1 when unlimited). Each figure is the median of --runs timed runs after a \
 warm-up. obvhs (CWBVH) traces the same rays as a baseline; the ratio illum/obvhs is printed.\n\nExamples:\n  \
 illum bench                          # scenes/bench-bunny.toml, all cores\n  illum bench --threads 1 --json\n  \
-illum bench --scene scenes/bench-sponza.toml")]
+illum bench --scene scenes/bench-sponza.toml\n  illum bench --threads 1 --split     # rays entering the mesh's box vs passing it")]
 pub struct Args {
     /// Scene to measure (default: scenes/bench-bunny.toml)
     #[arg(long)]
@@ -33,6 +33,11 @@ pub struct Args {
     /// Print one JSON object instead of a table
     #[arg(long)]
     json: bool,
+    /// Also time the rays that enter the mesh's bounding box apart from those that pass it by
+    /// (illum and Embree on the same subsets; primary rays one at a time): where the per-ray
+    /// cost goes
+    #[arg(long)]
+    split: bool,
 }
 
 fn default_scene() -> PathBuf {
@@ -53,7 +58,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             (path, scene)
         }
     };
-    let opts = BenchOptions { threads: a.threads, runs: a.runs, ao_rays: 16, baseline: !a.no_baseline };
+    let opts = BenchOptions { threads: a.threads, runs: a.runs, ao_rays: 16, baseline: !a.no_baseline, split: a.split };
     let r = bench::run(&scene, &opts).map_err(anyhow::Error::msg)?;
     if a.json {
         let mut s = format!(
@@ -76,6 +81,48 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                     o.build_s, o.primary_mrays, o.shadow_mrays, o.ao_mrays
                 );
             }
+        }
+        if let Some(sp) = &r.split {
+            let t = |t: &bench::Throughput| {
+                format!(
+                    "{{\"primary_mrays\": {}, \"shadow_mrays\": {}, \"ao_mrays\": {}}}",
+                    num(t.primary_mrays),
+                    num(t.shadow_mrays),
+                    num(t.ao_mrays)
+                )
+            };
+            s += &format!(
+                ", \"split\": {{\"enter_rays\": [{}, {}, {}], \"pass_rays\": [{}, {}, {}], \"illum_enter\": {}, \"illum_pass\": {}",
+                sp.enter.0,
+                sp.enter.1,
+                sp.enter.2,
+                sp.pass.0,
+                sp.pass.1,
+                sp.pass.2,
+                t(&sp.illum_enter),
+                t(&sp.illum_pass)
+            );
+            if let (Some(e), Some(p)) = (&sp.embree_enter, &sp.embree_pass) {
+                let none = bench::Throughput {
+                    primary_mrays: f64::NAN,
+                    shadow_mrays: f64::NAN,
+                    ao_mrays: f64::NAN,
+                    build_s: f64::NAN,
+                };
+                // A class without rays has no figures (Embree's would read 0).
+                let keep = |t: &bench::Throughput, n: (usize, usize, usize)| bench::Throughput {
+                    primary_mrays: if n.0 > 0 { t.primary_mrays } else { none.primary_mrays },
+                    shadow_mrays: if n.1 > 0 { t.shadow_mrays } else { none.shadow_mrays },
+                    ao_mrays: if n.2 > 0 { t.ao_mrays } else { none.ao_mrays },
+                    build_s: t.build_s,
+                };
+                s += &format!(
+                    ", \"embree_enter\": {}, \"embree_pass\": {}",
+                    t(&keep(e, sp.enter)),
+                    t(&keep(p, sp.pass))
+                );
+            }
+            s += "}";
         }
         println!("{s}}}");
         return Ok(());
@@ -101,8 +148,46 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         r.render_s, scene.render.width, scene.render.height, scene.render.samples
     );
     println!("  (ratios are illum/baseline: for build seconds lower is better, for rays/s higher is better)");
+    if let Some(sp) = &r.split {
+        println!("  rays entering the mesh's box / passing it by (Mrays/s; primary one ray at a time):");
+        println!(
+            "  {:<22} {:>10} {:>10} {:>8} {:>10} {:>10} {:>8}",
+            "", "enter", "embree", "ratio", "pass", "embree", "ratio"
+        );
+        let mr = |x: f64| if x.is_finite() { format!("{x:>10.3}") } else { format!("{:>10}", "—") };
+        let rows: [(&str, usize, usize, fn(&bench::Throughput) -> f64); 3] = [
+            ("primary", sp.enter.0, sp.pass.0, |t| t.primary_mrays),
+            ("shadow", sp.enter.1, sp.pass.1, |t| t.shadow_mrays),
+            ("AO", sp.enter.2, sp.pass.2, |t| t.ao_mrays),
+        ];
+        for (name, ne, np, f) in rows {
+            let (ie, ip) = (f(&sp.illum_enter), f(&sp.illum_pass));
+            // A class without rays has no figures (Embree's would read 0).
+            let (ee, ep) =
+                (sp.embree_enter.as_ref().map(f).filter(|_| ne > 0), sp.embree_pass.as_ref().map(f).filter(|_| np > 0));
+            let label = format!("{name} ({:.0} % enter)", 100.0 * ne as f64 / (ne + np).max(1) as f64);
+            println!(
+                "  {label:<22} {} {} {} {} {} {}",
+                mr(ie),
+                cell(ee),
+                ratio(ie, ee),
+                mr(ip),
+                cell(ep),
+                ratio(ip, ep)
+            );
+        }
+    }
     if r.embree.is_none() {
         println!("  (Embree: build with --features embree-baseline, needs libembree-dev)");
     }
     Ok(())
+}
+
+/// A JSON number, or null where there is none (no rays in a class).
+fn num(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.3}")
+    } else {
+        "null".into()
+    }
 }

@@ -33,11 +33,14 @@ pub struct BenchOptions {
     pub ao_rays: u32,
     /// Also measure the obvhs baseline.
     pub baseline: bool,
+    /// Also time the rays that enter the mesh's bounding box apart from those that pass it by
+    /// ([`Split`]).
+    pub split: bool,
 }
 
 impl Default for BenchOptions {
     fn default() -> Self {
-        BenchOptions { threads: 0, runs: 5, ao_rays: 16, baseline: true }
+        BenchOptions { threads: 0, runs: 5, ao_rays: 16, baseline: true, split: false }
     }
 }
 
@@ -65,6 +68,24 @@ pub struct BenchReport {
     pub primary_single_mrays: f64,
     pub threads: usize,
     pub rays: (usize, usize, usize),
+    pub split: Option<Split>,
+}
+
+/// The frame's rays in two classes, each timed on its own: those that *enter* the bounding box
+/// of the mesh triangles (they traverse the tree) and those that *pass* it by (for illum a
+/// root-box test; the analytic ground quad is not in the tree). Shows where per-ray cost goes:
+/// fixed cost on the many cheap rays, or traversal on the few expensive ones. Primary rays
+/// are timed one at a time here (not in packets); Embree sees the same subsets, with the
+/// ground as triangles.
+#[derive(Debug, Clone)]
+pub struct Split {
+    /// Rays that enter the box: primary, shadow, AO.
+    pub enter: (usize, usize, usize),
+    pub pass: (usize, usize, usize),
+    pub illum_enter: Throughput,
+    pub illum_pass: Throughput,
+    pub embree_enter: Option<Throughput>,
+    pub embree_pass: Option<Throughput>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -150,8 +171,25 @@ fn scene_triangles(scene: &Scene) -> Vec<[Vec3; 3]> {
     tris
 }
 
+/// Millions of rays per second; NaN for no rays.
 fn mrays(n: usize, s: f64) -> f64 {
+    if n == 0 {
+        return f64::NAN;
+    }
     n as f64 / s / 1e6
+}
+
+/// Whether the ray's segment meets the box `(lo, hi)` grown by a relative 1e-5 (a
+/// classification for [`Split`], not the traversal's exact test).
+fn enters(lo: Vec3, hi: Vec3, r: &BenchRay) -> bool {
+    let pad = Vec3::splat(1e-5 * (hi - lo).max_element().max(lo.abs().max(hi.abs()).max_element()));
+    let (lo, hi) = (lo - pad, hi + pad);
+    let inv = r.dir.recip();
+    let (t0, t1) = ((lo - r.origin) * inv, (hi - r.origin) * inv);
+    // NaN (0·∞: parallel, on a plane) counts as inside: max/min ignore it.
+    let tn = t0.min(t1).max_element().max(0.0);
+    let tf = t0.max(t1).min_element().min(r.t_max);
+    tn <= tf
 }
 
 /// Runs the benchmark on `scene`.
@@ -200,6 +238,35 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             shadow_mrays: mrays(shadow.len(), time(runs, || any(&shadow))),
             ao_mrays: mrays(ao.len(), time(runs, || any(&ao))),
         };
+
+        let split = opts.split.then(|| {
+            let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+            for v in mesh_tris.iter().flatten() {
+                (lo, hi) = (lo.min(*v), hi.max(*v));
+            }
+            let part = |v: &[BenchRay]| -> (Vec<BenchRay>, Vec<BenchRay>) { v.iter().partition(|r| enters(lo, hi, r)) };
+            let ((p_in, p_out), (s_in, s_out), (a_in, a_out)) = (part(&primary), part(&shadow), part(&ao));
+            let illum = |p: &[BenchRay], s: &[BenchRay], a: &[BenchRay]| Throughput {
+                build_s: f64::NAN,
+                primary_mrays: mrays(p.len(), time(runs, || closest(p))),
+                shadow_mrays: mrays(s.len(), time(runs, || any(s))),
+                ao_mrays: mrays(a.len(), time(runs, || any(a))),
+            };
+            #[cfg(feature = "embree-baseline")]
+            let embree = |p: &[BenchRay], s: &[BenchRay], a: &[BenchRay]| {
+                opts.baseline.then(|| crate::bench_embree::measure(&scene_triangles(scene), p, s, a, runs))
+            };
+            #[cfg(not(feature = "embree-baseline"))]
+            let embree = |_: &[BenchRay], _: &[BenchRay], _: &[BenchRay]| None;
+            Split {
+                enter: (p_in.len(), s_in.len(), a_in.len()),
+                pass: (p_out.len(), s_out.len(), a_out.len()),
+                illum_enter: illum(&p_in, &s_in, &a_in),
+                illum_pass: illum(&p_out, &s_out, &a_out),
+                embree_enter: embree(&p_in, &s_in, &a_in),
+                embree_pass: embree(&p_out, &s_out, &a_out),
+            }
+        });
 
         let obvhs = opts.baseline.then(|| {
             use obvhs::cwbvh::builder::build_cwbvh_from_tris;
@@ -271,6 +338,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             primary_single_mrays,
             threads,
             rays: (primary.len(), shadow.len(), ao.len()),
+            split,
         })
     })
 }
@@ -325,4 +393,46 @@ pub fn displaced_sphere_scene(triangles: usize) -> Scene {
         range: None,
     });
     scene
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_classes_partition_the_rays_and_every_mesh_hit_enters_the_box() {
+        let mut scene = displaced_sphere_scene(2000);
+        (scene.render.width, scene.render.height) = (64, 36);
+        let opts = BenchOptions { threads: 1, runs: 5, ao_rays: 4, baseline: false, split: true };
+        let r = run(&scene, &opts).unwrap();
+        let sp = r.split.expect("split requested");
+        assert_eq!((sp.enter.0 + sp.pass.0, sp.enter.1 + sp.pass.1, sp.enter.2 + sp.pass.2), r.rays);
+        assert!(sp.enter.0 > 0 && sp.pass.0 > 0, "the sphere fills part of the frame: {:?}", sp);
+        for (n, x) in [
+            (sp.enter.0, sp.illum_enter.primary_mrays),
+            (sp.pass.0, sp.illum_pass.primary_mrays),
+            (sp.enter.1, sp.illum_enter.shadow_mrays),
+            (sp.pass.1, sp.illum_pass.shadow_mrays),
+            (sp.enter.2, sp.illum_enter.ao_mrays),
+            (sp.pass.2, sp.illum_pass.ao_mrays),
+        ] {
+            assert_eq!(n > 0, x.is_finite() && x > 0.0, "{n} rays, {x} Mrays/s");
+        }
+        // The classification is conservative: a ray that hits a mesh triangle enters its box.
+        let world = World::new(&scene);
+        let (primary, _, _) = frame_rays(&scene, &world, 0);
+        let tris = scene.mesh_triangles();
+        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for v in tris.iter().flatten() {
+            (lo, hi) = (lo.min(*v), hi.max(*v));
+        }
+        let mesh_hits = primary
+            .iter()
+            .filter(|r| {
+                world.bvh.intersect(&crate::accel::Ray { origin: r.origin, dir: r.dir }, 0.0, r.t_max).is_some()
+            })
+            .inspect(|r| assert!(enters(lo, hi, r), "a mesh hit classified as passing: {r:?}"))
+            .count();
+        assert!(mesh_hits > 0);
+    }
 }

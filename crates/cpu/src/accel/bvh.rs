@@ -919,14 +919,22 @@ impl Bvh {
 fn max3(v: Vec3A) -> f32 {
     let (x, y, z) = (v.x, v.y, v.z);
     let m = if y > x { y } else { x };
-    if z > m { z } else { m }
+    if z > m {
+        z
+    } else {
+        m
+    }
 }
 
 #[inline(always)]
 fn min3(v: Vec3A) -> f32 {
     let (x, y, z) = (v.x, v.y, v.z);
     let m = if y < x { y } else { x };
-    if z < m { z } else { m }
+    if z < m {
+        z
+    } else {
+        m
+    }
 }
 
 /// The eight-child slab test on the instruction set `AVX2` names.
