@@ -155,7 +155,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "", "enter", "embree", "ratio", "pass", "embree", "ratio"
         );
         let mr = |x: f64| if x.is_finite() { format!("{x:>10.3}") } else { format!("{:>10}", "—") };
-        let rows: [(&str, usize, usize, fn(&bench::Throughput) -> f64); 3] = [
+        type Row = (&'static str, usize, usize, fn(&bench::Throughput) -> f64);
+        let rows: [Row; 3] = [
             ("primary", sp.enter.0, sp.pass.0, |t| t.primary_mrays),
             ("shadow", sp.enter.1, sp.pass.1, |t| t.shadow_mrays),
             ("AO", sp.enter.2, sp.pass.2, |t| t.ao_mrays),
