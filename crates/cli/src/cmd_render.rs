@@ -233,7 +233,10 @@ fn run_raster(scene: &Scene, a: &Args) -> anyhow::Result<()> {
         let (beauty, layers, seconds, adapter) = illum_gpu::raster::render_layers(scene)?;
         let layers: Vec<illum_cpu::layers::LayerImage> = layers
             .into_iter()
-            .map(|(name, image)| illum_cpu::layers::LayerImage { name, scalar: false, image })
+            .map(|(name, image)| {
+                let scalar = illum_gpu::raster::AUX_LAYERS.iter().any(|&(n, _, s)| n == name && s);
+                illum_cpu::layers::LayerImage { name, scalar, image }
+            })
             .collect();
         crate::layers_out::write(&beauty, &layers, &a.output, r.exposure, r.tonemap)?;
         eprintln!(
@@ -242,7 +245,10 @@ fn run_raster(scene: &Scene, a: &Args) -> anyhow::Result<()> {
             r.height,
             r.convention.name(),
             r.samples,
-            illum_gpu::raster::LAYERS.map(|(n, _)| n).join(" + "),
+            illum_gpu::raster::LAYERS.map(|(n, _)| n).join(" + ")
+                + " (+ "
+                + &illum_gpu::raster::AUX_LAYERS.map(|(n, _, _)| n).join(", ")
+                + ")",
             a.output.display()
         );
         return Ok(());

@@ -61,6 +61,15 @@ crate::gpu_consts! { wgsl_consts;
     FLAGS_TERMS: u32 = 199;
     /// every term and shadows (SSAO is added where the scene has it)
     FLAGS_ALL: u32 = 207;
+    /// GpuFrame.flags bits 8–10: an auxiliary layer of the first hit instead of radiance
+    /// (1 albedo, 2 normal, 3 depth, 4 shadow, 5 ao; 0: radiance)
+    AUX_SHIFT: u32 = 8;
+    AUX_MASK: u32 = 1792;
+    AUX_ALBEDO: u32 = 1;
+    AUX_NORMAL: u32 = 2;
+    AUX_DEPTH: u32 = 3;
+    AUX_SHADOW: u32 = 4;
+    AUX_AO: u32 = 5;
 }
 
 crate::gpu_struct! {
@@ -166,6 +175,8 @@ pub struct Specialisation {
     pub ssao: bool,
     pub mirrors: bool,
     pub convention: u32,
+    /// The auxiliary layers' code (`GpuFrame.flags` aux bits): only in [`Raster::for_layers`].
+    pub aux: bool,
 }
 
 impl Specialisation {
@@ -175,16 +186,18 @@ impl Specialisation {
             ssao: data.ssao.is_some(),
             mirrors: scene.render.max_depth > 0 && scene.materials.iter().any(|m| m.mirror != Vec3::ZERO),
             convention: convention_id(scene.render.convention),
+            aux: false,
         }
     }
 
-    fn constants(&self) -> [(&'static str, f64); 4] {
+    fn constants(&self) -> [(&'static str, f64); 5] {
         let b = |x: bool| if x { 1.0 } else { 0.0 };
         [
             ("SHADOWS_ON", b(self.shadows)),
             ("SSAO_ON", b(self.ssao)),
             ("MIRRORS_ON", b(self.mirrors)),
             ("CONVENTION", self.convention as f64),
+            ("AUX_ON", b(self.aux)),
         ]
     }
 }
@@ -552,6 +565,17 @@ impl<'g> Raster<'g> {
     /// `cascaded = false`: one shadow box per directional light, so that the shadow maps need
     /// not be drawn again when the camera moves (the viewer's interactive view).
     pub fn with_cascades(gpu: &'g Gpu, scene: &Scene, cascaded: bool) -> Result<Raster<'g>, GpuError> {
+        Raster::build_with(gpu, scene, cascaded, false)
+    }
+
+    /// The engine for [`Raster::render_layers`] with the auxiliary layers too: its pipelines
+    /// carry the code of [`AUX_LAYERS`] (left out elsewhere: software rasterisers pay for it on
+    /// every fragment, measured 8–11 % of a spheres frame on lavapipe).
+    pub fn for_layers(gpu: &'g Gpu, scene: &Scene) -> Result<Raster<'g>, GpuError> {
+        Raster::build_with(gpu, scene, true, true)
+    }
+
+    fn build_with(gpu: &'g Gpu, scene: &Scene, cascaded: bool, aux: bool) -> Result<Raster<'g>, GpuError> {
         let device = &gpu.device;
         let (width, height) = (scene.render.width, scene.render.height);
         let max_dim = device.limits().max_texture_dimension_2d;
@@ -635,7 +659,7 @@ impl<'g> Raster<'g> {
             immediate_size: 0,
         });
         let module = module_from(device, "raster.wgsl", raster_source());
-        let spec = Specialisation::of(scene, &data);
+        let spec = Specialisation { aux, ..Specialisation::of(scene, &data) };
         let constants = spec.constants();
         let attrs = mesh_attributes();
         // The proxy and mesh pipelines at a sample count (the reflection passes use 1).
@@ -893,8 +917,16 @@ impl<'g> Raster<'g> {
             self.ssao.record(&mut enc, &groups, self.vertex_buffer.as_ref(), self.n_prims);
         }
         {
-            // Where the camera ray misses: the background, part of the emission layer.
-            let bg = if self.frame.flags & FLAG_EMISSION != 0 { self.background } else { Vec3::ZERO };
+            // Where the camera ray misses: the background, part of the emission layer; an
+            // auxiliary layer's value for a miss (as trace's: depth +inf, ao 1, else 0).
+            let aux = (self.frame.flags & AUX_MASK) >> AUX_SHIFT;
+            let bg = if aux != 0 {
+                aux_miss(aux)
+            } else if self.frame.flags & FLAG_EMISSION != 0 {
+                self.background
+            } else {
+                Vec3::ZERO
+            };
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("forward"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -1003,7 +1035,7 @@ impl<'g> Raster<'g> {
             || data.shadow_views.len() != self.shadows.layer_count()
             || data.ssao != self.ssao_params
             || data.prims.len() as u32 != self.n_prims
-            || Specialisation::of(scene, &data) != self.spec
+            || (Specialisation { aux: self.spec.aux, ..Specialisation::of(scene, &data) }) != self.spec
             || data.mirrors != self.reflections.planes()
             || (scene.render.width, scene.render.height) != (self.width, self.height)
         {
@@ -1044,14 +1076,21 @@ impl<'g> Raster<'g> {
     }
 
     /// The additive layers (as `illum render --layers` names them: emission, ambient, diffuse,
-    /// specular, mirror), one frame each, and the beauty as their sum.
+    /// specular, mirror), one frame each, and the beauty as their sum; then, for an engine
+    /// made by [`Raster::for_layers`], the auxiliary layers of [`AUX_LAYERS`] (not part of the
+    /// sum).
     pub fn render_layers(&mut self) -> Result<(Image, NamedImages), GpuError> {
         let base = self.frame;
-        let keep = base.flags & !FLAGS_TERMS;
+        let keep = base.flags & !FLAGS_TERMS & !AUX_MASK;
+        let aux = if self.spec.aux { &AUX_LAYERS[..] } else { &[] };
+        let passes = LAYERS
+            .iter()
+            .map(|&(name, bit)| (name, keep | bit))
+            .chain(aux.iter().map(|&(name, aux, _)| (name, keep | FLAGS_TERMS | aux << AUX_SHIFT)));
         let mut layers = Vec::new();
-        for (name, bit) in LAYERS {
+        for (name, flags) in passes {
             let mut f = base;
-            f.flags = keep | bit;
+            f.flags = flags;
             self.update_frame(f);
             let img = self.render();
             if img.is_err() {
@@ -1061,7 +1100,7 @@ impl<'g> Raster<'g> {
         }
         self.update_frame(base);
         let mut beauty = Image::new(self.width, self.height);
-        for (_, l) in &layers {
+        for (_, l) in layers.iter().take(LAYERS.len()) {
             for (b, p) in beauty.pixels.iter_mut().zip(&l.pixels) {
                 *b += *p;
             }
@@ -1097,6 +1136,29 @@ pub const LAYERS: [(&str, u32); 5] = [
     ("mirror", FLAG_MIRROR),
 ];
 
+/// The raster engine's auxiliary layers at the first hit, as trace names them (see
+/// `illum_cpu::layers`): the GpuFrame aux code and whether the layer is a scalar.
+/// `albedo` ρd, `normal` the shading normal facing the viewer, `depth` the distance from the
+/// camera, `shadow` the fraction of the point, spot and directional lights facing the surface
+/// that its shadow maps block (fractional in PCF penumbrae, where trace's is 0 or 1 per
+/// light), `ao` A(x) from SSAO (1 without it).
+pub const AUX_LAYERS: [(&str, u32, bool); 5] = [
+    ("albedo", AUX_ALBEDO, false),
+    ("normal", AUX_NORMAL, false),
+    ("depth", AUX_DEPTH, true),
+    ("shadow", AUX_SHADOW, true),
+    ("ao", AUX_AO, true),
+];
+
+/// An auxiliary layer's value where the camera ray misses (trace's `Layers` default).
+fn aux_miss(aux: u32) -> Vec3 {
+    match aux {
+        AUX_DEPTH => Vec3::INFINITY,
+        AUX_AO => Vec3::ONE,
+        _ => Vec3::ZERO,
+    }
+}
+
 /// What a raster render produced.
 #[derive(Debug, Clone)]
 pub struct RasterOutput {
@@ -1111,7 +1173,7 @@ pub struct RasterOutput {
 pub fn render_layers(scene: &Scene) -> Result<(Image, NamedImages, f64, String), GpuError> {
     let t0 = Instant::now();
     let gpu = Gpu::new()?;
-    let (beauty, layers) = catching_device_errors(&gpu, || Raster::new(&gpu, scene)?.render_layers())?;
+    let (beauty, layers) = catching_device_errors(&gpu, || Raster::for_layers(&gpu, scene)?.render_layers())?;
     Ok((beauty, layers, t0.elapsed().as_secs_f64(), gpu.adapter_name.clone()))
 }
 

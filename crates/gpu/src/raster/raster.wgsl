@@ -18,6 +18,8 @@
 override SHADOWS_ON: bool = true;
 override SSAO_ON: bool = true;
 override MIRRORS_ON: bool = true;
+// The auxiliary layers (Raster::for_layers only).
+override AUX_ON: bool = true;
 // CONV_PHYSICAL or CONV_LECTURE; CONV_ANY (any other value) reads frame.convention.
 override CONVENTION: u32 = 0xffffffffu;
 
@@ -129,6 +131,42 @@ fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMat
     return out;
 }
 
+// An auxiliary layer at the first hit (crates/cpu/src/layers.rs): albedo, the shading normal
+// facing the viewer, the distance from the camera, the blocked fraction of the lights facing
+// the surface, or A(x).
+fn aux_value(aux: u32, p: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir: vec3<f32>, a: f32) -> vec3<f32> {
+    let m = materials[material];
+    let front = dot(ng_in, -dir) > 0.0;
+    let ng = select(-ng_in, ng_in, front);
+    let n = select(-ns_in, ns_in, front);
+    if aux == AUX_ALBEDO {
+        return m.diffuse;
+    }
+    if aux == AUX_NORMAL {
+        return n;
+    }
+    if aux == AUX_DEPTH {
+        return vec3<f32>(distance(p, frame.origin));
+    }
+    if aux == AUX_AO {
+        return vec3<f32>(a);
+    }
+    var lit = 0.0;
+    var blocked = 0.0;
+    for (var i = 0u; i < frame.n_lights; i++) {
+        let light = lights[i];
+        let ls = light_sample(light, p);
+        if !ls.ok || !(dot(n, ls.l) > 0.0 && ls.e > 0.0) {
+            continue;
+        }
+        lit += 1.0;
+        if SHADOWS_ON && light.shadows != 0u && (frame.flags & FLAG_SHADOWS) != 0u {
+            blocked += 1.0 - shadow_visibility(light, p, ng, ls.l);
+        }
+    }
+    return vec3<f32>(select(0.0, blocked / lit, lit > 0.0));
+}
+
 // Tracer::shade and its mirror recursion, as a loop (WGSL has no recursion): mirror rays are
 // cast against the analytic primitives (meshes do not appear in mirrors; docs/gpu.md), or a
 // planar mirror's reflected view is read. `a` is A(x) of the first hit (SSAO); hits seen in
@@ -136,6 +174,10 @@ fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMat
 // crates/cpu/src/layers.rs); FLAG_MIRROR adds everything seen in mirrors, every term.
 // `refl`: the primitive's reflection layer (NO_REFLECTION for none), read at pixel `px`.
 fn shade(p_in: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, material: u32, dir_in: vec3<f32>, a: f32, refl: u32, px: vec2<f32>) -> vec3<f32> {
+    let aux = (frame.flags & AUX_MASK) >> AUX_SHIFT;
+    if AUX_ON && aux != 0u {
+        return aux_value(aux, p_in, ng_in, ns_in, material, dir_in, a);
+    }
     var p = p_in;
     var ng = ng_in;
     var ns = ns_in;
