@@ -103,24 +103,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 t(&sp.illum_pass)
             );
             if let (Some(e), Some(p)) = (&sp.embree_enter, &sp.embree_pass) {
-                let none = bench::Throughput {
-                    primary_mrays: f64::NAN,
-                    shadow_mrays: f64::NAN,
-                    ao_mrays: f64::NAN,
-                    build_s: f64::NAN,
-                };
-                // A class without rays has no figures (Embree's would read 0).
-                let keep = |t: &bench::Throughput, n: (usize, usize, usize)| bench::Throughput {
-                    primary_mrays: if n.0 > 0 { t.primary_mrays } else { none.primary_mrays },
-                    shadow_mrays: if n.1 > 0 { t.shadow_mrays } else { none.shadow_mrays },
-                    ao_mrays: if n.2 > 0 { t.ao_mrays } else { none.ao_mrays },
-                    build_s: t.build_s,
-                };
-                s += &format!(
-                    ", \"embree_enter\": {}, \"embree_pass\": {}",
-                    t(&keep(e, sp.enter)),
-                    t(&keep(p, sp.pass))
-                );
+                s += &format!(", \"embree_enter\": {}, \"embree_pass\": {}", t(e), t(p));
             }
             s += "}";
         }
@@ -154,7 +137,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "  {:<22} {:>10} {:>10} {:>8} {:>10} {:>10} {:>8}",
             "", "enter", "embree", "ratio", "pass", "embree", "ratio"
         );
-        let mr = |x: f64| if x.is_finite() { format!("{x:>10.3}") } else { format!("{:>10}", "—") };
+        // A class without rays has no figures (NaN): printed as "—".
+        let mr = |x: Option<f64>| match x.filter(|x| x.is_finite()) {
+            Some(x) => format!("{x:>10.3}"),
+            None => format!("{:>10}", "—"),
+        };
+        let rt = |a: f64, b: Option<f64>| match b.map(|b| a / b).filter(|r| r.is_finite()) {
+            Some(r) => format!("{r:>8.2}"),
+            None => format!("{:>8}", "—"),
+        };
         type Row = (&'static str, usize, usize, fn(&bench::Throughput) -> f64);
         let rows: [Row; 3] = [
             ("primary", sp.enter.0, sp.pass.0, |t| t.primary_mrays),
@@ -163,18 +154,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         ];
         for (name, ne, np, f) in rows {
             let (ie, ip) = (f(&sp.illum_enter), f(&sp.illum_pass));
-            // A class without rays has no figures (Embree's would read 0).
-            let (ee, ep) =
-                (sp.embree_enter.as_ref().map(f).filter(|_| ne > 0), sp.embree_pass.as_ref().map(f).filter(|_| np > 0));
+            let (ee, ep) = (sp.embree_enter.as_ref().map(f), sp.embree_pass.as_ref().map(f));
             let label = format!("{name} ({:.0} % enter)", 100.0 * ne as f64 / (ne + np).max(1) as f64);
             println!(
                 "  {label:<22} {} {} {} {} {} {}",
-                mr(ie),
-                cell(ee),
-                ratio(ie, ee),
-                mr(ip),
-                cell(ep),
-                ratio(ip, ep)
+                mr(Some(ie)),
+                mr(ee),
+                rt(ie, ee),
+                mr(Some(ip)),
+                mr(ep),
+                rt(ip, ep)
             );
         }
     }

@@ -172,11 +172,16 @@ fn scene_triangles(scene: &Scene) -> Vec<[Vec3; 3]> {
 }
 
 /// Millions of rays per second; NaN for no rays.
-fn mrays(n: usize, s: f64) -> f64 {
+pub(crate) fn mrays(n: usize, s: f64) -> f64 {
     if n == 0 {
         return f64::NAN;
     }
     n as f64 / s / 1e6
+}
+
+/// The box of the triangles' vertices.
+fn mesh_box(tris: &[[Vec3; 3]]) -> (Vec3, Vec3) {
+    tris.iter().flatten().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)))
 }
 
 /// Whether the ray's segment meets the box `(lo, hi)` grown by a relative 1e-5 (a
@@ -240,10 +245,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
         };
 
         let split = opts.split.then(|| {
-            let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-            for v in mesh_tris.iter().flatten() {
-                (lo, hi) = (lo.min(*v), hi.max(*v));
-            }
+            let (lo, hi) = mesh_box(&mesh_tris);
             let part = |v: &[BenchRay]| -> (Vec<BenchRay>, Vec<BenchRay>) { v.iter().partition(|r| enters(lo, hi, r)) };
             let ((p_in, p_out), (s_in, s_out), (a_in, a_out)) = (part(&primary), part(&shadow), part(&ao));
             let illum = |p: &[BenchRay], s: &[BenchRay], a: &[BenchRay]| Throughput {
@@ -421,11 +423,7 @@ mod tests {
         // The classification is conservative: a ray that hits a mesh triangle enters its box.
         let world = World::new(&scene);
         let (primary, _, _) = frame_rays(&scene, &world, 0);
-        let tris = scene.mesh_triangles();
-        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        for v in tris.iter().flatten() {
-            (lo, hi) = (lo.min(*v), hi.max(*v));
-        }
+        let (lo, hi) = mesh_box(&scene.mesh_triangles());
         let mesh_hits = primary
             .iter()
             .filter(|r| {

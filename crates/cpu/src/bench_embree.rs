@@ -8,7 +8,7 @@ use embree::{Device, Geometry, IntersectContext, Ray, RayHit, Scene, TriangleMes
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::bench::{time, BenchRay, Throughput};
+use crate::bench::{mrays, time, BenchRay, Throughput};
 
 const CHUNK: usize = 1024; // rays per stream call and per rayon task
 
@@ -81,11 +81,10 @@ pub fn measure(
             })
             .sum::<usize>()
     };
-    let m = |n: usize, s: f64| n as f64 / s / 1e6;
     Throughput {
         build_s,
-        primary_mrays: m(primary.len(), time(runs, || closest(primary))),
-        shadow_mrays: m(shadow.len(), time(runs, || any(shadow, true))),
-        ao_mrays: m(ao.len(), time(runs, || any(ao, false))),
+        primary_mrays: mrays(primary.len(), time(runs, || closest(primary))),
+        shadow_mrays: mrays(shadow.len(), time(runs, || any(shadow, true))),
+        ao_mrays: mrays(ao.len(), time(runs, || any(ao, false))),
     }
 }

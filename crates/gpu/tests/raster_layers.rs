@@ -9,19 +9,23 @@ use illum_cpu::{RenderOptions, World};
 mod common;
 use common::edge_mask;
 
+/// The `spheres` demo at 320×180, one sample per pixel, shadows on or off (mirrors kept).
+fn spheres(shadows: bool) -> illum_core::scene::Scene {
+    let mut scene = illum_core::demo::load("spheres").expect("demo");
+    (scene.render.width, scene.render.height, scene.render.samples) = (320, 180, 1);
+    for l in &mut scene.lights {
+        l.shadows &= shadows;
+    }
+    scene
+}
+
 #[test]
 fn raster_layers_sum_to_the_beauty_and_match_the_trace_layers() {
     let Some(gpu) = illum_gpu::context::gpu_for_test("raster_layers_sum_to_the_beauty_and_match_the_trace_layers")
     else {
         return;
     };
-    let mut scene = illum_core::demo::load("spheres").expect("demo");
-    scene.render.width = 320;
-    scene.render.height = 180;
-    scene.render.samples = 1;
-    for l in &mut scene.lights {
-        l.shadows = false;
-    }
+    let scene = spheres(false);
     let mut r = illum_gpu::Raster::for_layers(&gpu, &scene).expect("raster");
     let beauty = r.render().expect("render");
     let (sum, layers) = r.render_layers().expect("layers");
@@ -69,10 +73,7 @@ fn raster_shadow_layer_matches_the_traced_one_outside_shadow_edges() {
     else {
         return;
     };
-    let mut scene = illum_core::demo::load("spheres").expect("demo");
-    scene.render.width = 320;
-    scene.render.height = 180;
-    scene.render.samples = 1;
+    let scene = spheres(true);
     let (_, layers) = illum_gpu::Raster::for_layers(&gpu, &scene).expect("raster").render_layers().expect("layers");
     let world = World::new(&scene);
     let trace = illum_cpu::layers::render_layers(&scene, &world, &RenderOptions::default()).expect("trace layers");

@@ -590,9 +590,23 @@ impl Bvh {
         t_min: f32,
         t_max: f32,
     ) -> Option<(u32, Hit)> {
+        self.set_up_and_traverse::<ANY, GUARD, false>(o, d, inv, t_min, t_max)
+    }
+
+    /// The per-ray constants of the triangle and box tests, built where the traversal runs
+    /// (see `dispatch`), then the traversal.
+    #[inline(always)]
+    fn set_up_and_traverse<const ANY: bool, const GUARD: bool, const AVX2: bool>(
+        &self,
+        o: Vec3A,
+        d: Vec3A,
+        inv: Vec3A,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<(u32, Hit)> {
         let rs = RaySpace::with_inv(o, d, inv)?;
         let tr = TravRay::with_inv(o, d, inv, self.pad(o));
-        self.traverse::<ANY, GUARD, false>(&rs, &tr, t_min, t_max)
+        self.traverse::<ANY, GUARD, AVX2>(&rs, &tr, t_min, t_max)
     }
 
     /// The traversal's padded slab test on the box of the whole tree: a ray that misses it
@@ -750,9 +764,7 @@ impl Bvh {
         t_min: f32,
         t_max: f32,
     ) -> Option<(u32, Hit)> {
-        let rs = RaySpace::with_inv(o, d, inv)?;
-        let tr = TravRay::with_inv(o, d, inv, self.pad(o));
-        self.traverse::<ANY, GUARD, true>(&rs, &tr, t_min, t_max)
+        self.set_up_and_traverse::<ANY, GUARD, true>(o, d, inv, t_min, t_max)
     }
 
     /// Shared closest-hit / any-hit traversal. Returns the leaf-order slot

@@ -792,16 +792,7 @@ impl<'g> Raster<'g> {
             });
             let rlayout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("resolve"),
-                entries: &[wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: true,
-                    },
-                    count: None,
-                }],
+                entries: &[crate::fullscreen::texture_entry(0, wgpu::TextureViewDimension::D2, true)],
             });
             let rbg = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("resolve"),

@@ -90,6 +90,14 @@ fn offset_origin(p: vec3<f32>, ng: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
     return p - ng * e;
 }
 
+// S_i of a light facing the surface: its shadow maps' visibility, or 1 without shadows.
+fn visibility(light: GpuLight, p: vec3<f32>, ng: vec3<f32>, l: vec3<f32>) -> f32 {
+    if SHADOWS_ON && light.shadows != 0u && (frame.flags & FLAG_SHADOWS) != 0u {
+        return shadow_visibility(light, p, ng, l);
+    }
+    return 1.0;
+}
+
 // The local part of Tracer::shade: emission, global ambient (× A), Σ light terms with
 // S_i from the shadow maps. `ng`, `n` are already turned to the viewer; `front` says whether
 // the viewer sees the front face (emission leaves it only).
@@ -112,10 +120,7 @@ fn shade_local(p: vec3<f32>, ng: vec3<f32>, n: vec3<f32>, front: bool, m: GpuMat
         let lit = dot(n, ls.l) > 0.0 && ls.e > 0.0;
         var s = 0.0;
         if lit {
-            s = 1.0;
-            if SHADOWS_ON && light.shadows != 0u && (frame.flags & FLAG_SHADOWS) != 0u {
-                s = shadow_visibility(light, p, ng, ls.l);
-            }
+            s = visibility(light, p, ng, ls.l);
         }
         let t = light_terms(m, conv, n, v, ls.l, ls.e, light.color, s);
         if (terms & FLAG_AMBIENT) != 0u {
@@ -160,9 +165,7 @@ fn aux_value(aux: u32, p: vec3<f32>, ng_in: vec3<f32>, ns_in: vec3<f32>, materia
             continue;
         }
         lit += 1.0;
-        if SHADOWS_ON && light.shadows != 0u && (frame.flags & FLAG_SHADOWS) != 0u {
-            blocked += 1.0 - shadow_visibility(light, p, ng, ls.l);
-        }
+        blocked += 1.0 - visibility(light, p, ng, ls.l);
     }
     return vec3<f32>(select(0.0, blocked / lit, lit > 0.0));
 }
