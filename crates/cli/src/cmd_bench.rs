@@ -62,7 +62,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let r = bench::run(&scene, &opts).map_err(anyhow::Error::msg)?;
     if a.json {
         let mut s = format!(
-            "{{\"scene\": {:?}, \"triangles\": {}, \"build_s\": {:.6}, \"bvh_bytes_per_tri\": {:.2}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}, \"render_s\": {:.6}, \"primary_single_mrays\": {:.3}, \"threads\": {}",
+            "{{\"scene\": {:?}, \"triangles\": {}, \"build_s\": {:.6}, \"bvh_bytes_per_tri\": {:.2}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}, \"render_s\": {:.6}, \"primary_single_mrays\": {:.3}, \"shadow_single_mrays\": {:.3}, \"threads\": {}",
             path.display().to_string(),
             r.triangles,
             r.illum.build_s,
@@ -72,6 +72,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             r.illum.ao_mrays,
             r.render_s,
             r.primary_single_mrays,
+            r.shadow_single_mrays,
             r.threads
         );
         for (name, b) in [("obvhs", r.obvhs), ("embree", r.embree)] {
@@ -125,6 +126,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     row("primary Mrays/s", |t| t.primary_mrays);
     println!("  {:<16} {:>10.3} (single rays; the row above: packets of 16)", "primary, 1 ray", r.primary_single_mrays);
     row("shadow Mrays/s", |t| t.shadow_mrays);
+    println!(
+        "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays to one light together)",
+        "shadow, 1 ray", r.shadow_single_mrays
+    );
     row("AO Mrays/s", |t| t.ao_mrays);
     println!(
         "  full render: {:.4} s ({}×{}, {} spp)",

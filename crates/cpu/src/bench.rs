@@ -21,6 +21,9 @@ pub struct BenchRay {
     pub origin: Vec3,
     pub dir: Vec3,
     pub t_max: f32,
+    /// Shadow rays: the packet the frame loop casts it in (one pixel block's rays towards
+    /// one light); consecutive rays of a packet share it. 0 for other rays.
+    pub packet: u32,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -48,7 +51,8 @@ impl Default for BenchOptions {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Throughput {
     pub build_s: f64,
-    /// illum: in packets of [`crate::accel::PACKET`] rays, as the frame loop casts them.
+    /// illum: primary and shadow rays in packets of up to [`crate::accel::PACKET`] rays, as
+    /// the frame loop casts them.
     pub primary_mrays: f64,
     pub shadow_mrays: f64,
     pub ao_mrays: f64,
@@ -66,6 +70,8 @@ pub struct BenchReport {
     pub render_s: f64,
     /// illum's primary rays one at a time (`World::intersect`), for comparison with packets.
     pub primary_single_mrays: f64,
+    /// illum's shadow rays one at a time (`World::occluded`), for comparison with packets.
+    pub shadow_single_mrays: f64,
     pub threads: usize,
     pub rays: (usize, usize, usize),
     pub split: Option<Split>,
@@ -121,6 +127,7 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
                         origin: frame.origin,
                         dir: frame.direction(x as f32 + 0.5, y as f32 + 0.5),
                         t_max: f32::INFINITY,
+                        packet: 0,
                     });
                 }
             }
@@ -128,27 +135,40 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
     }
     let ao_dist = if scene.ambient.occlusion_distance.is_finite() { scene.ambient.occlusion_distance } else { 1.0 };
     let (mut shadow, mut ao) = (Vec::new(), Vec::new());
-    for (i, r) in primary.iter().enumerate() {
-        let Some(hit) = world.intersect(r.origin, r.dir, 0.0, f32::INFINITY) else { continue };
-        let front = hit.ng.dot(-r.dir) > 0.0;
-        let (ng, n) = if front { (hit.ng, hit.ns) } else { (-hit.ng, -hit.ns) };
+    let mut packet = 0u32;
+    for (b, block) in primary.chunks(crate::accel::PACKET).enumerate() {
+        let hits: Vec<_> = block
+            .iter()
+            .map(|r| {
+                let hit = world.intersect(r.origin, r.dir, 0.0, f32::INFINITY)?;
+                let front = hit.ng.dot(-r.dir) > 0.0;
+                Some(if front { (hit, hit.ng, hit.ns) } else { (hit, -hit.ng, -hit.ns) })
+            })
+            .collect();
+        // Light by light over the block, as `Tracer::direct` casts them.
         for light in &scene.lights {
-            let Some(ls) = light.sample(hit.p) else { continue };
-            if n.dot(ls.l) <= 0.0 {
-                continue;
+            packet += 1;
+            for (hit, ng, n) in hits.iter().flatten() {
+                let Some(ls) = light.sample(hit.p) else { continue };
+                if n.dot(ls.l) <= 0.0 {
+                    continue;
+                }
+                let o = world.offset(hit.p, *ng, ls.l);
+                let t_max = if ls.distance.is_finite() {
+                    (hit.p + ls.l * ls.distance - o).length() * (1.0 - 1e-6)
+                } else {
+                    f32::INFINITY
+                };
+                shadow.push(BenchRay { origin: o, dir: ls.l, t_max, packet });
             }
-            let o = world.offset(hit.p, ng, ls.l);
-            let t_max = if ls.distance.is_finite() {
-                (hit.p + ls.l * ls.distance - o).length() * (1.0 - 1e-6)
-            } else {
-                f32::INFINITY
-            };
-            shadow.push(BenchRay { origin: o, dir: ls.l, t_max });
         }
-        let mut rng = Rng::new(scene.render.seed, i as u64, 0);
-        for _ in 0..ao_rays {
-            let d = cosine_hemisphere(n, rng.next_2d());
-            ao.push(BenchRay { origin: world.offset(hit.p, ng, d), dir: d, t_max: ao_dist });
+        for (j, h) in hits.iter().enumerate() {
+            let Some((hit, ng, n)) = h else { continue };
+            let mut rng = Rng::new(scene.render.seed, (b * crate::accel::PACKET + j) as u64, 0);
+            for _ in 0..ao_rays {
+                let d = cosine_hemisphere(*n, rng.next_2d());
+                ao.push(BenchRay { origin: world.offset(hit.p, *ng, d), dir: d, t_max: ao_dist, packet: 0 });
+            }
         }
     }
     (primary, shadow, ao)
@@ -236,11 +256,46 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                 })
                 .sum::<usize>()
         };
+        // The shadow rays in their packets (runs of one `packet` id), as the frame casts them;
+        // chunks for the threads start at packet boundaries, so no packet is cut.
+        let shadow_chunks: Vec<&[BenchRay]> = {
+            let mut v = Vec::new();
+            let mut start = 0;
+            for i in 1..=shadow.len() {
+                if i == shadow.len() || (i - start >= CHUNK && shadow[i].packet != shadow[i - 1].packet) {
+                    v.push(&shadow[start..i]);
+                    start = i;
+                }
+            }
+            v
+        };
+        let any_packets = |chunks: &[&[BenchRay]]| {
+            chunks
+                .par_iter()
+                .map(|c| {
+                    const P: usize = crate::accel::PACKET;
+                    let mut hits = 0;
+                    let mut blocked = [false; P];
+                    let (mut o, mut d, mut t) = ([Vec3::ZERO; P], [Vec3::Z; P], [0.0; P]);
+                    for p in c.chunk_by(|a, b| a.packet == b.packet) {
+                        for (i, r) in p.iter().enumerate() {
+                            (o[i], d[i], t[i]) = (r.origin, r.dir, r.t_max);
+                        }
+                        let n = p.len();
+                        let out = &mut blocked[..n];
+                        world.occluded_packet(&o[..n], &d[..n], 0.0, &t[..n], out);
+                        hits += out.iter().filter(|&&b| b).count();
+                    }
+                    hits
+                })
+                .sum::<usize>()
+        };
         let primary_single_mrays = mrays(primary.len(), time(runs, || closest(&primary)));
+        let shadow_single_mrays = mrays(shadow.len(), time(runs, || any(&shadow)));
         let illum = Throughput {
             build_s,
             primary_mrays: mrays(primary.len(), time(runs, || closest_packets(&primary))),
-            shadow_mrays: mrays(shadow.len(), time(runs, || any(&shadow))),
+            shadow_mrays: mrays(shadow.len(), time(runs, || any_packets(&shadow_chunks))),
             ao_mrays: mrays(ao.len(), time(runs, || any(&ao))),
         };
 
@@ -338,6 +393,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             embree,
             render_s,
             primary_single_mrays,
+            shadow_single_mrays,
             threads,
             rays: (primary.len(), shadow.len(), ao.len()),
             split,

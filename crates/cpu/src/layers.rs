@@ -135,12 +135,12 @@ pub fn render_layers(scene: &Scene, world: &World, opts: &RenderOptions) -> Resu
         Engine::Trace => {
             let t = Tracer::new(scene, world);
             let f = per_ray(|o, d, rng, rays| t.trace_layers(o, d, rng, rays).finite());
-            frame_loop(scene, opts, &f)?
+            frame_loop(scene, opts, &f, true)?
         }
         Engine::Path => {
             let t = PathTracer::new(scene, world);
             let f = per_ray(|o, d, rng, rays| t.path_layers(o, d, rng, rays).finite());
-            frame_loop(scene, opts, &f)?
+            frame_loop(scene, opts, &f, true)?
         }
         e => {
             return Err(RenderError::Unsupported(format!("--layers: engine \"{}\" has no layers on the CPU", e.name())))

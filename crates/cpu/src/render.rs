@@ -71,6 +71,13 @@ pub trait Integrator: Sync {
             *o = self.radiance(origin, *d, rng, rays);
         }
     }
+
+    /// Whether the engine draws from a sample's random stream on this scene. Where it does
+    /// not (and one sample per pixel needs no jitter), the frame loop skips seeding a stream
+    /// per sample and hands every sample the same unused one.
+    fn draws_random(&self) -> bool {
+        true
+    }
 }
 
 /// A per-sample closure of the frame loop.
@@ -121,7 +128,7 @@ pub fn render_with(
     };
     let (w, h) = (scene.render.width, scene.render.height);
     let to_image = |px: Vec<Vec3>| Image { width: w, height: h, pixels: px };
-    match frame_loop(scene, opts, &sample)? {
+    match frame_loop(scene, opts, &sample, integrator.draws_random())? {
         Frame::Done { pixels, rays, threads } => {
             Ok(RenderOutput { image: to_image(pixels), rays, seconds: start.elapsed().as_secs_f64(), threads })
         }
@@ -137,7 +144,14 @@ pub(crate) enum Frame<T> {
 
 /// The tiled, parallel, reproducible loop over pixels and samples, for any per-sample value
 /// (radiance, or radiance split into layers); the pixel is the mean of its samples.
-pub(crate) fn frame_loop<T>(scene: &Scene, opts: &RenderOptions, sample: &SampleFn<T>) -> Result<Frame<T>, RenderError>
+/// `random`: whether `sample` draws from the per-sample streams (see
+/// [`Integrator::draws_random`]).
+pub(crate) fn frame_loop<T>(
+    scene: &Scene,
+    opts: &RenderOptions,
+    sample: &SampleFn<T>,
+    random: bool,
+) -> Result<Frame<T>, RenderError>
 where
     T: Copy + Default + Send + std::ops::AddAssign + std::ops::Mul<f32, Output = T>,
 {
@@ -162,7 +176,7 @@ where
                     return None;
                 }
                 let mut local_rays = 0u64;
-                let px = render_tile(scene, &frame, sample, tx, ty, &mut local_rays, &cancelled)?;
+                let px = render_tile(scene, &frame, sample, random, tx, ty, &mut local_rays, &cancelled)?;
                 rays.fetch_add(local_rays, Ordering::Relaxed);
                 let n = done.fetch_add(px.len() as u64, Ordering::Relaxed) + px.len() as u64;
                 if let Some(p) = opts.progress {
@@ -189,10 +203,12 @@ where
     Ok(Frame::Done { pixels, rays: rays.into_inner(), threads })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn render_tile<T>(
     scene: &Scene,
     frame: &CameraFrame,
     sample: &SampleFn<T>,
+    random: bool,
     tx: u32,
     ty: u32,
     rays: &mut u64,
@@ -207,6 +223,8 @@ where
     let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
     let tw = x1 - x0;
     let spp = scene.render.samples.max(1);
+    let seeded = random || spp > 1;
+    let unused = Rng::new(0, 0, 0);
     let mut sums = vec![T::default(); (tw * (y1 - y0)) as usize];
     // One BLOCK×BLOCK block of pixels at a time, its camera rays (pixel by pixel, sample by
     // sample) cast in packets. Each sample draws from its own (seed, pixel, sample) stream
@@ -236,7 +254,8 @@ where
                 for x in bx..(bx + BLOCK).min(x1) {
                     let pixel = y as u64 * w as u64 + x as u64;
                     for s in 0..spp {
-                        let mut rng = Rng::new(scene.render.seed, pixel, s as u64);
+                        let mut rng =
+                            if seeded { Rng::new(scene.render.seed, pixel, s as u64) } else { unused.clone() };
                         let off = if spp == 1 {
                             glam::Vec2::splat(0.5) // exactly the pixel centre
                         } else {

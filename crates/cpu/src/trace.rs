@@ -23,8 +23,10 @@
 //!   C_light (E_j is its largest channel), so as for any coloured light the lecture's diffuse
 //!   term is not tinted by it, its specular term is.
 
+use std::mem::MaybeUninit;
+
 use glam::Vec3;
-use illum_core::light::Light;
+use illum_core::light::LightSample;
 use illum_core::scene::Scene;
 use illum_core::shading::{ambient_term, light_terms, Convention, Material, Terms};
 
@@ -54,6 +56,27 @@ pub struct Shaded {
     pub ao: Option<f32>,
 }
 
+/// A shading point in progress: the hit, its normals turned to the viewer, the direction
+/// to the viewer, and what it has gathered so far.
+#[derive(Clone, Copy)]
+struct Point<'h> {
+    hit: &'h Hit,
+    ng: Vec3,
+    n: Vec3,
+    v: Vec3,
+    out: Shaded,
+}
+
+/// The initialised prefix of uninitialised storage.
+///
+/// # Safety
+/// Every element of `a` must have been written.
+#[inline(always)]
+unsafe fn init<T>(a: &[MaybeUninit<T>]) -> &[T] {
+    // SAFETY: MaybeUninit<T> has T's layout, and the caller vouches every element is written.
+    unsafe { &*(a as *const [MaybeUninit<T>] as *const [T]) }
+}
+
 impl Shaded {
     pub fn total(&self) -> Vec3 {
         self.emission + self.terms.total() + self.mirror
@@ -65,17 +88,14 @@ impl<'a> Tracer<'a> {
         Tracer { scene, world, e_a: illum_core::ambient::irradiance(scene), convention: scene.render.convention }
     }
 
-    /// S_i for light `light` seen from `p` along unit `l` at distance `dist`.
+    /// The shadow ray for S_i of a light seen from the hit along unit `l` at distance `dist`:
+    /// its origin (moved off the surface) and `t_max`.
     #[inline(always)]
-    fn visible(&self, light: &Light, hit: &Hit, ng: Vec3, l: Vec3, dist: f32, rays: &mut u64) -> bool {
-        if !light.shadows {
-            return true;
-        }
-        *rays += 1;
+    fn shadow_ray(&self, hit: &Hit, ng: Vec3, l: Vec3, dist: f32) -> (Vec3, f32) {
         let o = self.world.offset(hit.p, ng, l);
         // Stop just short of a light at finite distance: nothing lies beyond it that matters.
         let t_max = if dist.is_finite() { (o - (hit.p + l * dist)).length() * (1.0 - 1e-6) } else { f32::INFINITY };
-        !self.world.occluded(o, l, 0.0, t_max)
+        (o, t_max)
     }
 
     /// Whether the segment from the hit (moved off the surface along `l`) to the point
@@ -164,6 +184,16 @@ impl<'a> Tracer<'a> {
 
     /// Shades a hit seen along unit `dir` at recursion depth `depth`.
     pub fn shade(&self, hit: &Hit, dir: Vec3, depth: u32, rng: &mut Rng, rays: &mut u64) -> Shaded {
+        let mut pt = self.shade_begin(hit, dir, rng, rays);
+        self.direct::<1>(std::slice::from_mut(&mut pt), rays);
+        self.shade_end(&mut pt, depth, rng, rays);
+        pt.out
+    }
+
+    /// The first part of [`Tracer::shade`]: the point's frame, emission and the ambient term
+    /// (with its occlusion rays, the first draws from `rng`).
+    #[inline(always)]
+    fn shade_begin<'h>(&self, hit: &'h Hit, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Point<'h> {
         let m: &Material = &self.scene.materials[hit.material as usize];
         let v = -dir;
         // Emission leaves the front face only.
@@ -171,32 +201,100 @@ impl<'a> Tracer<'a> {
         // Two-sided reflection: both normals turned to the viewer's side.
         let (ng, n) = if front { (hit.ng, hit.ns) } else { (-hit.ng, -hit.ns) };
         let mut out = Shaded { emission: if front { m.emission } else { Vec3::ZERO }, ..Default::default() };
-
         if self.e_a != Vec3::ZERO && m.ambient != Vec3::ZERO {
             let a = self.occlusion(hit.p, ng, n, rng, rays);
             out.ao = Some(a);
             out.terms.ambient += ambient_term(m, self.convention, self.e_a, self.scene.ambient.color, a);
         }
-        for light in &self.scene.lights {
-            let Some(ls) = light.sample(hit.p) else { continue };
-            let lit = n.dot(ls.l) > 0.0 && ls.e > 0.0;
-            let s = if lit && self.visible(light, hit, ng, ls.l, ls.distance, rays) { 1.0 } else { 0.0 };
-            if lit {
-                out.shadow_rays += 1;
-                out.shadow_blocked += (s == 0.0) as u32;
+        Point { hit, ng, n, v, out }
+    }
+
+    /// The point, spot and directional lights at every point of `pts` (at most `N`): the
+    /// lights' samples and shadow rays light by light, so that the shadow rays of a pixel
+    /// block towards one light go out as one packet ([`World::occluded_packet`]), then each
+    /// point's terms summed in light order, as [`Tracer::shade`] of that point alone sums
+    /// them, so the result does not depend on the grouping.
+    #[inline(always)]
+    fn direct<const N: usize>(&self, pts: &mut [Point], rays: &mut u64) {
+        /// Lights sampled per pass (their samples are held for all points at once).
+        const L: usize = 4;
+        assert!(pts.len() <= N && N <= crate::accel::PACKET, "Tracer::direct");
+        for lights in self.scene.lights.chunks(L) {
+            // Per light: each point's sample (where `has` has its bit), whether it faces the
+            // light (`lit`) and whether it sees it (`vis`). Uninitialised storage: a pixel
+            // block's worth, zeroed per block, cost as much as a light's shading.
+            let mut eval = [[MaybeUninit::<LightSample>::uninit(); N]; L];
+            let (mut has, mut lit, mut vis) = ([0u32; L], [0u32; L], [0u32; L]);
+            for (li, light) in lights.iter().enumerate() {
+                let mut origins = [MaybeUninit::<Vec3>::uninit(); N];
+                let mut dirs = [MaybeUninit::<Vec3>::uninit(); N];
+                let mut t_max = [MaybeUninit::<f32>::uninit(); N];
+                let mut ray_of = [0u8; N];
+                let mut k = 0;
+                for (j, pt) in pts.iter().enumerate() {
+                    let Some(ls) = light.sample(pt.hit.p) else { continue };
+                    let faces = pt.n.dot(ls.l) > 0.0 && ls.e > 0.0;
+                    if faces && light.shadows {
+                        let (o, t) = self.shadow_ray(pt.hit, pt.ng, ls.l, ls.distance);
+                        origins[k].write(o);
+                        dirs[k].write(ls.l);
+                        t_max[k].write(t);
+                        ray_of[k] = j as u8;
+                        k += 1;
+                    }
+                    eval[li][j].write(ls);
+                    has[li] |= 1 << j;
+                    lit[li] |= u32::from(faces) << j;
+                }
+                vis[li] = lit[li];
+                *rays += k as u64;
+                // SAFETY: the first k entries of each were written above.
+                let (origins, dirs, t_max) = unsafe { (init(&origins[..k]), init(&dirs[..k]), init(&t_max[..k])) };
+                let mut blocked = [false; N];
+                if k == 1 {
+                    blocked[0] = self.world.occluded(origins[0], dirs[0], 0.0, t_max[0]);
+                } else if k > 1 {
+                    self.world.occluded_packet(origins, dirs, 0.0, t_max, &mut blocked[..k]);
+                }
+                for r in 0..k {
+                    vis[li] &= !(u32::from(blocked[r]) << ray_of[r]);
+                }
             }
-            out.terms += light_terms(m, self.convention, n, v, ls.l, ls.e, light.color, s);
+            for (j, pt) in pts.iter_mut().enumerate() {
+                let m = &self.scene.materials[pt.hit.material as usize];
+                let mut terms = pt.out.terms;
+                for (li, light) in lights.iter().enumerate() {
+                    if has[li] >> j & 1 == 0 {
+                        continue;
+                    }
+                    // SAFETY: `has` marks the samples written.
+                    let ls = unsafe { eval[li][j].assume_init() };
+                    let s = if vis[li] >> j & 1 != 0 { 1.0 } else { 0.0 };
+                    if lit[li] >> j & 1 != 0 {
+                        pt.out.shadow_rays += 1;
+                        pt.out.shadow_blocked += (s == 0.0) as u32;
+                    }
+                    terms += light_terms(m, self.convention, pt.n, pt.v, ls.l, ls.e, light.color, s);
+                }
+                pt.out.terms = terms;
+            }
         }
+    }
+
+    /// The last part of [`Tracer::shade`]: area lights and the mirror term (their rays draw
+    /// from `rng` after the ambient term's).
+    fn shade_end(&self, pt: &mut Point, depth: u32, rng: &mut Rng, rays: &mut u64) {
+        let (hit, ng, n, v) = (pt.hit, pt.ng, pt.n, pt.v);
+        let m: &Material = &self.scene.materials[hit.material as usize];
         if !self.world.emitters.is_empty() {
-            self.area_lights(m, hit, ng, n, v, rng, rays, &mut out);
+            self.area_lights(m, hit, ng, n, v, rng, rays, &mut pt.out);
         }
         if m.mirror != Vec3::ZERO && depth < self.scene.render.max_depth {
             let r = illum_core::shading::reflect(v, n);
             let o = self.world.offset(hit.p, ng, r);
             *rays += 1;
-            out.mirror = m.mirror * self.trace(o, r, depth + 1, rng, rays);
+            pt.out.mirror = m.mirror * self.trace(o, r, depth + 1, rng, rays);
         }
-        out
     }
 
     /// A camera ray split into layers (see [`crate::layers`]).
@@ -239,6 +337,15 @@ impl<'a> Tracer<'a> {
 }
 
 impl Integrator for Tracer<'_> {
+    /// Only occlusion rays (where some ambient term is lit and A(x) is sampled) and area
+    /// lights draw random numbers; point, spot and directional lights and mirrors do not.
+    fn draws_random(&self) -> bool {
+        let ao = self.e_a != Vec3::ZERO
+            && self.scene.ambient.occlusion_samples > 0
+            && self.scene.materials.iter().any(|m| m.ambient != Vec3::ZERO);
+        ao || !self.world.emitters.is_empty()
+    }
+
     fn radiance(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Vec3 {
         self.trace(origin, dir, 0, rng, rays)
     }
@@ -246,14 +353,29 @@ impl Integrator for Tracer<'_> {
     /// The block's camera rays as one packet ([`World::intersect_packet`], which finds
     /// exactly the hits of ray-by-ray tracing), then each hit shaded as in `radiance`.
     fn radiance_block(&self, origin: Vec3, dirs: &[Vec3], rngs: &mut [Rng], rays: &mut u64, out: &mut [Vec3]) {
-        let mut hits = [None; crate::accel::PACKET];
+        const P: usize = crate::accel::PACKET;
+        let mut hits = [None; P];
         let hits = &mut hits[..dirs.len()];
         self.world.intersect_packet(origin, dirs, 0.0, f32::INFINITY, hits);
-        for (((hit, d), rng), o) in hits.iter().zip(dirs).zip(rngs).zip(out) {
-            *o = match hit {
-                Some(hit) => self.shade(hit, *d, 0, rng, rays).total(),
-                None => self.scene.render.background,
-            };
+        // The hits shaded together (their shadow rays in packets), each in the order of
+        // `shade`, so every pixel is what `radiance` gives for it.
+        let mut pts: [MaybeUninit<Point>; P] = [const { MaybeUninit::uninit() }; P];
+        let mut of = [usize::MAX; P];
+        let mut k = 0;
+        for (i, hit) in hits.iter().enumerate() {
+            out[i] = self.scene.render.background;
+            if let Some(hit) = hit {
+                pts[k].write(self.shade_begin(hit, dirs[i], &mut rngs[i], rays));
+                of[k] = i;
+                k += 1;
+            }
+        }
+        // SAFETY: the first k points were written above.
+        let pts = unsafe { &mut *(&mut pts[..k] as *mut [MaybeUninit<Point>] as *mut [Point]) };
+        self.direct::<P>(pts, rays);
+        for (pt, &i) in pts.iter_mut().zip(&of) {
+            self.shade_end(pt, 0, &mut rngs[i], rays);
+            out[i] = pt.out.total();
         }
     }
 }

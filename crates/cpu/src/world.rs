@@ -226,6 +226,39 @@ impl World {
         }
     }
 
+    /// [`World::occluded`] for up to [`crate::accel::PACKET`] rays at once (shadow rays of a
+    /// pixel block): `out[i]` is exactly `occluded(origins[i], dirs[i], t_min, t_max[i])`.
+    /// The analytic shapes are tested ray by ray, the BVH with the rays they leave open as
+    /// one packet ([`Bvh::occluded_packet`]).
+    pub fn occluded_packet(&self, origins: &[Vec3], dirs: &[Vec3], t_min: f32, t_max: &[f32], out: &mut [bool]) {
+        const P: usize = crate::accel::PACKET;
+        let n = origins.len();
+        assert!(n <= P && dirs.len() == n && t_max.len() == n && out.len() == n, "World::occluded_packet");
+        let mut rays = [Ray { origin: Vec3::ZERO, dir: Vec3::Z }; P];
+        let mut open = [0usize; P];
+        let mut k = 0;
+        for i in 0..n {
+            out[i] = self.occluded_analytic(origins[i], dirs[i], t_min, t_max[i]);
+            if !out[i] {
+                rays[k] = Ray { origin: origins[i], dir: dirs[i] };
+                open[k] = i;
+                k += 1;
+            }
+        }
+        if k == 0 {
+            return;
+        }
+        let mut hi = [0.0f32; P];
+        for j in 0..k {
+            hi[j] = t_max[open[j]];
+        }
+        let mut hit = [false; P];
+        self.bvh.occluded_packet(&rays[..k], &[t_min; P][..k], &hi[..k], &mut hit[..k]);
+        for j in 0..k {
+            out[open[j]] = hit[j];
+        }
+    }
+
     /// The closest analytic shape (sphere, quad, plane) on the ray: its t (or `t_max`) and hit.
     #[inline(always)]
     fn intersect_analytic(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> (f32, Option<Hit>) {
@@ -283,6 +316,12 @@ impl World {
     /// arguments would go through memory and stall.
     #[inline(always)]
     pub fn occluded(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
+        self.occluded_analytic(origin, dir, t_min, t_max) || self.bvh.occluded(&Ray { origin, dir }, t_min, t_max)
+    }
+
+    /// Whether an analytic shape (sphere, quad, plane) is hit with `t_min < t < t_max`.
+    #[inline(always)]
+    fn occluded_analytic(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
         for s in &self.spheres {
             if intersect_sphere(s.center, s.radius, origin, dir, t_min, t_max).is_some() {
                 return true;
@@ -302,7 +341,7 @@ impl World {
                 }
             }
         }
-        self.bvh.occluded(&Ray { origin, dir }, t_min, t_max)
+        false
     }
 }
 

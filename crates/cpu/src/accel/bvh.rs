@@ -35,7 +35,7 @@
 use std::mem::MaybeUninit;
 
 use super::triangle::{self, Hit, RaySpace, TriVerts};
-use super::wide::{IaRay, Node8, TravRay, Tri4, WIDTH};
+use super::wide::{IaBundle, IaRay, Node8, TravRay, Tri4, WIDTH};
 use super::{Ray, TriHit};
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
@@ -161,6 +161,96 @@ struct Packet {
     /// Least `t_min` of its rays.
     t_min_lo: f32,
 }
+
+/// Per-ray state of an any-hit packet ([`Bvh::occluded_packet`]): each ray's own test
+/// constants, and the slab-test constants struct-of-arrays (one lane a ray) for testing one
+/// child box against all the packet's rays at once. Lanes outside `valid` are uninitialised
+/// in `rs`/`tr` and miss every box in the lanes (`t_min = +inf`, `t_max = -inf`).
+struct OccPacket {
+    rs: [MaybeUninit<RaySpace>; PACKET],
+    tr: [MaybeUninit<TravRay>; PACKET],
+    lanes: RayLanes,
+    valid: u32,
+    /// The bundle's interval bound, where its rays share direction signs (and with them
+    /// which plane of each axis is near, so that the lanes can be tested together).
+    ia: Option<IaBundle>,
+    /// Least `t_min` and greatest `t_max` of its rays.
+    t_min_lo: f32,
+    t_max_hi: f32,
+}
+
+/// [`TravRay`]'s slab-test constants for the rays of a packet, struct-of-arrays.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+struct RayLanes {
+    org_near: [[f32; PACKET]; 3],
+    org_far: [[f32; PACKET]; 3],
+    inv: [[f32; PACKET]; 3],
+    t_min: [f32; PACKET],
+    t_max: [f32; PACKET],
+}
+
+impl RayLanes {
+    /// Which rays of the lanes hit child `k` of `n` (near planes per `near`, shared by every
+    /// lane): each lane computes exactly what [`TravRay::test8`] computes for its ray, in the
+    /// same order, so the mask is the rays' own single-ray masks for that child.
+    #[inline(always)]
+    fn test_child(&self, n: &Node8, k: usize, near: [usize; 3]) -> u32 {
+        let mut mask = 0;
+        for q in 0..PACKET / 4 {
+            let r = q * 4..q * 4 + 4;
+            let mut tn = Vec4::from_slice(&self.t_min[r.clone()]);
+            let mut tf = Vec4::from_slice(&self.t_max[r.clone()]);
+            for (a, &na) in near.iter().enumerate() {
+                let np = Vec4::splat(n.b[a][na & 1][k]);
+                let fp = Vec4::splat(n.b[a][(na & 1) ^ 1][k]);
+                let inv = Vec4::from_slice(&self.inv[a][r.clone()]);
+                let t0 = (np - Vec4::from_slice(&self.org_near[a][r.clone()])) * inv;
+                let t1 = (fp - Vec4::from_slice(&self.org_far[a][r.clone()])) * inv;
+                tn = Vec4::select(t0.cmpgt(tn), t0, tn);
+                tf = Vec4::select(t1.cmplt(tf), t1, tf);
+            }
+            mask |= tn.cmple(tf).bitmask() << (q * 4);
+        }
+        mask
+    }
+
+    /// [`RayLanes::test_child`] in 8-lane AVX2 operations; the same mask.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn test_child_avx2(&self, n: &Node8, k: usize, near: [usize; 3]) -> u32 {
+        use std::arch::x86_64::*;
+        let mut mask = 0;
+        for h in 0..PACKET / 8 {
+            // SAFETY: `RayLanes` is 32-byte aligned and every row is 64 bytes, so each
+            // 8-lane half starts on a 32-byte boundary.
+            unsafe {
+                let mut tn = _mm256_load_ps(self.t_min.as_ptr().add(8 * h));
+                let mut tf = _mm256_load_ps(self.t_max.as_ptr().add(8 * h));
+                for (a, &na) in near.iter().enumerate() {
+                    let np = _mm256_set1_ps(n.b[a][na][k]);
+                    let fp = _mm256_set1_ps(n.b[a][1 - na][k]);
+                    let inv = _mm256_load_ps(self.inv[a].as_ptr().add(8 * h));
+                    let t0 =
+                        _mm256_mul_ps(_mm256_sub_ps(np, _mm256_load_ps(self.org_near[a].as_ptr().add(8 * h))), inv);
+                    let t1 = _mm256_mul_ps(_mm256_sub_ps(fp, _mm256_load_ps(self.org_far[a].as_ptr().add(8 * h))), inv);
+                    tn = _mm256_max_ps(t0, tn);
+                    tf = _mm256_min_ps(t1, tf);
+                }
+                mask |= (_mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32) << (8 * h);
+            }
+        }
+        mask
+    }
+}
+
+/// Active rays from which an any-hit packet tests a node once for all of them
+/// ([`IaBundle::test8`], about three single-ray tests' work) rather than ray by ray.
+const IA_MIN_RAYS: u32 = 3;
 
 /// Bits of [`Entry::r`] for `a`; `n <= MAX_LEAF < 16` takes the top four.
 const REF_BITS: u32 = 28;
@@ -325,6 +415,11 @@ impl Bvh {
         if self.tri_count == 0 {
             return;
         }
+        // Only the rays that can hit anything (see `cull_packet`) are set up.
+        let enter = self.cull_packet(rays, t_min, t_max);
+        if enter == 0 {
+            return;
+        }
         let Some(dummy) = RaySpace::with_inv(Vec3A::ZERO, Vec3A::X, Vec3A::X) else { return };
         let mut p = Packet {
             rs: [dummy; PACKET],
@@ -341,17 +436,14 @@ impl Bvh {
         let (mut inv_lo, mut inv_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
         let mut first: Option<(Vec3A, Vec3A, f32, u32)> = None;
         let mut ia_ok = true;
-        for (i, ray) in rays.iter().enumerate() {
+        let mut m = enter;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
             let (lo, hi) = (t_min[i], t_max[i]);
-            if lo.is_nan() || hi.is_nan() || lo >= hi {
-                continue;
-            }
             // Set up in place (see `dispatch` on why not through a returned pair).
-            let (o, d) = (Vec3A::from(ray.origin), Vec3A::from(ray.dir));
+            let (o, d) = (Vec3A::from(rays[i].origin), Vec3A::from(rays[i].dir));
             let inv = Vec3A::ONE / d;
-            if !(o.is_finite() && d.is_finite() && self.hits_bounds(o, d, inv, lo, hi)) {
-                continue; // it can hit nothing (see `hits_bounds`)
-            }
             let Some(rs) = RaySpace::with_inv(o, d, inv) else { continue };
             let pad = self.pad(o);
             let tr = TravRay::with_inv(o, d, inv, pad);
@@ -405,6 +497,112 @@ impl Bvh {
                 let prim = self.blocks[slot as usize / 4].prim[slot as usize % 4];
                 TriHit { t: h.t, prim, u: h.u, v: h.v }
             });
+        }
+    }
+
+    /// Occlusion of up to [`PACKET`] rays traced together: `out[i]` is exactly what
+    /// [`Bvh::occluded`] returns for `rays[i]` on `(t_min[i], t_max[i])`. The rays may start
+    /// anywhere; where their direction components share signs (shadow rays of a pixel block
+    /// towards one light) interior nodes are tested once for the whole packet, conservatively
+    /// ([`IaBundle`]), and each ray still runs its own box test above the leaves and its own
+    /// triangle tests, so that it finds a hit exactly when it would alone (any hit in the
+    /// interval: the order of visits cannot change the answer).
+    ///
+    /// # Panics
+    /// If the slices' lengths differ or exceed [`PACKET`].
+    pub fn occluded_packet(&self, rays: &[Ray], t_min: &[f32], t_max: &[f32], out: &mut [bool]) {
+        self.occluded_packet_isa(self.isa, rays, t_min, t_max, out)
+    }
+
+    /// [`Bvh::occluded_packet`] on the instruction set `isa`.
+    #[doc(hidden)]
+    pub fn occluded_packet_isa(&self, isa: Isa, rays: &[Ray], t_min: &[f32], t_max: &[f32], out: &mut [bool]) {
+        let n = rays.len();
+        assert!(n <= PACKET && t_min.len() == n && t_max.len() == n && out.len() == n, "Bvh::occluded_packet");
+        out.fill(false);
+        if self.tri_count == 0 {
+            return;
+        }
+        let enter = self.cull_packet(rays, t_min, t_max);
+        if enter == 0 {
+            return;
+        }
+        let mut p = OccPacket {
+            rs: [const { MaybeUninit::uninit() }; PACKET],
+            tr: [const { MaybeUninit::uninit() }; PACKET],
+            lanes: RayLanes {
+                org_near: [[0.0; PACKET]; 3],
+                org_far: [[0.0; PACKET]; 3],
+                inv: [[1.0; PACKET]; 3],
+                t_min: [f32::INFINITY; PACKET],
+                t_max: [f32::NEG_INFINITY; PACKET],
+            },
+            valid: 0,
+            ia: None,
+            t_min_lo: f32::INFINITY,
+            t_max_hi: f32::NEG_INFINITY,
+        };
+        let mut guard = false;
+        // The bundle's bounds, kept in registers (see `intersect_packet_isa`).
+        let (mut near_lo, mut near_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut far_lo, mut far_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut inv_lo, mut inv_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut sign_and, mut sign_or) = (7u32, 0u32);
+        let mut m = enter;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let (o, d) = (Vec3A::from(rays[i].origin), Vec3A::from(rays[i].dir));
+            let inv = Vec3A::ONE / d;
+            let Some(rs) = RaySpace::with_inv(o, d, inv) else { continue };
+            let pad = self.pad(o);
+            let tr = TravRay::with_inv(o, d, inv, pad);
+            guard |= tr.needs_nan_guard;
+            // The shifted origins exactly as `TravRay::with_inv` forms them.
+            let s = Vec3A::splat(pad).copysign(d);
+            let (on, of) = (o + s, o - s);
+            (near_lo, near_hi) = (near_lo.min(on), near_hi.max(on));
+            (far_lo, far_hi) = (far_lo.min(of), far_hi.max(of));
+            (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
+            (sign_and, sign_or) = (sign_and & tr.signs, sign_or | tr.signs);
+            let (lo, hi) = (t_min[i], t_max[i]);
+            let l = &mut p.lanes;
+            for a in 0..3 {
+                (l.org_near[a][i], l.org_far[a][i], l.inv[a][i]) = (on[a], of[a], inv[a]);
+            }
+            (l.t_min[i], l.t_max[i]) = (lo, hi);
+            p.t_min_lo = p.t_min_lo.min(lo);
+            p.t_max_hi = p.t_max_hi.max(hi);
+            p.valid |= 1 << i;
+            p.rs[i].write(rs);
+            p.tr[i].write(tr);
+        }
+        if p.valid == 0 {
+            return;
+        }
+        if sign_and == sign_or && !guard && p.valid.count_ones() >= IA_MIN_RAYS {
+            let near = [sign_or as usize & 1, (sign_or as usize >> 1) & 1, (sign_or as usize >> 2) & 1];
+            p.ia = Some(IaBundle {
+                near_lo: near_lo.to_array(),
+                near_hi: near_hi.to_array(),
+                far_lo: far_lo.to_array(),
+                far_hi: far_hi.to_array(),
+                inv_lo: inv_lo.to_array(),
+                inv_hi: inv_hi.to_array(),
+                near,
+            });
+        }
+        let hit = match (isa, guard) {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
+            (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe { self.occ_packet_avx2::<false>(&p) },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe { self.occ_packet_avx2::<true>(&p) },
+            (_, false) => self.occ_packet_baseline::<false>(&p),
+            (_, true) => self.occ_packet_baseline::<true>(&p),
+        };
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = hit >> i & 1 != 0;
         }
     }
 
@@ -644,6 +842,69 @@ impl Bvh {
         t_min.max(t0.max_element()) <= t_max.min(t1.min_element())
     }
 
+    /// The rays of a packet that can hit anything: a valid interval, finite origin and
+    /// direction, and the root box by [`Bvh::hits_bounds`]'s test, four rays at a time
+    /// (struct-of-arrays, the same operations lane by lane, so the same answer; rays with an
+    /// infinite `1/d` component take the scalar test). Packets of a floor's shadow rays are
+    /// often mixed, which the branch-free form does not mind.
+    #[inline(always)]
+    fn cull_packet(&self, rays: &[Ray], t_min: &[f32], t_max: &[f32]) -> u32 {
+        let n = rays.len();
+        let mut soa = [[0.0f32; PACKET]; 8];
+        for (i, r) in rays.iter().enumerate() {
+            let (o, d) = (r.origin, r.dir);
+            (soa[0][i], soa[1][i], soa[2][i]) = (o.x, o.y, o.z);
+            (soa[3][i], soa[4][i], soa[5][i]) = (d.x, d.y, d.z);
+            (soa[6][i], soa[7][i]) = (t_min[i], t_max[i]);
+        }
+        let (b0, b1) = (self.bounds.0, self.bounds.1);
+        let two_pad = Vec4::splat(2.0 * PAD_ULPS * f32::EPSILON);
+        let mut enter = 0u32;
+        for q in 0..n.div_ceil(4) {
+            let r = q * 4..q * 4 + 4;
+            let lane = |k: usize| Vec4::from_slice(&soa[k][r.clone()]);
+            let (o, d) = ([lane(0), lane(1), lane(2)], [lane(3), lane(4), lane(5)]);
+            let (lo_t, hi_t) = (lane(6), lane(7));
+            let inv = d.map(|d| Vec4::ONE / d);
+            let finite = |v: Vec4| v.abs().cmplt(Vec4::INFINITY);
+            let ok = lo_t.cmplt(hi_t)
+                & finite(o[0])
+                & finite(o[1])
+                & finite(o[2])
+                & finite(d[0])
+                & finite(d[1])
+                & finite(d[2]);
+            let inv_ok = finite(inv[0]) & finite(inv[1]) & finite(inv[2]);
+            let lo: [Vec4; 3] = std::array::from_fn(|a| Vec4::splat(b0[a]) - o[a]);
+            let hi: [Vec4; 3] = std::array::from_fn(|a| Vec4::splat(b1[a]) - o[a]);
+            let m: [Vec4; 3] = std::array::from_fn(|a| lo[a].abs().max(hi[a].abs()));
+            // `max3` of the scalar test: y > x ? y : x, then z > m ? z : m.
+            let m01 = Vec4::select(m[1].cmpgt(m[0]), m[1], m[0]);
+            let pad = two_pad * Vec4::select(m[2].cmpgt(m01), m[2], m01);
+            let ta: [Vec4; 3] = std::array::from_fn(|a| (lo[a] - pad) * inv[a]);
+            let tb: [Vec4; 3] = std::array::from_fn(|a| (hi[a] + pad) * inv[a]);
+            let near: [Vec4; 3] = std::array::from_fn(|a| ta[a].min(tb[a]));
+            let far: [Vec4; 3] = std::array::from_fn(|a| ta[a].max(tb[a]));
+            let tn = Vec4::select(near[1].cmpgt(near[0]), near[1], near[0]);
+            let tn = Vec4::select(near[2].cmpgt(tn), near[2], tn);
+            let tf = Vec4::select(far[1].cmplt(far[0]), far[1], far[0]);
+            let tf = Vec4::select(far[2].cmplt(tf), far[2], tf);
+            let tn = Vec4::select(tn.cmpgt(lo_t), tn, lo_t);
+            let tf = Vec4::select(tf.cmplt(hi_t), tf, hi_t);
+            let hit = ok & inv_ok & tn.cmple(tf);
+            enter |= hit.bitmask() << (q * 4);
+            let mut slow = (ok & !inv_ok).bitmask();
+            while slow != 0 {
+                let k = slow.trailing_zeros() as usize;
+                slow &= slow - 1;
+                let i = q * 4 + k;
+                let (o, d) = (Vec3A::from(rays[i].origin), Vec3A::from(rays[i].dir));
+                enter |= u32::from(self.hits_bounds(o, d, Vec3A::ONE / d, t_min[i], t_max[i])) << i;
+            }
+        }
+        enter & ((1u32 << n) - 1)
+    }
+
     /// Box padding for rays from `o` (see [`PAD_ULPS`]).
     #[inline(always)]
     fn pad(&self, o: Vec3A) -> f32 {
@@ -742,6 +1003,110 @@ impl Bvh {
             }
             if sp == 0 {
                 return;
+            }
+            sp -= 1;
+            // SAFETY: every entry below sp was written before sp passed it.
+            cur = unsafe { stack[sp].assume_init() };
+        }
+    }
+
+    /// The any-hit packet traversal compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    unsafe fn occ_packet_avx2<const GUARD: bool>(&self, p: &OccPacket) -> u32 {
+        self.traverse_occ::<GUARD, true>(p)
+    }
+
+    #[inline(never)]
+    fn occ_packet_baseline<const GUARD: bool>(&self, p: &OccPacket) -> u32 {
+        self.traverse_occ::<GUARD, false>(p)
+    }
+
+    /// Any-hit traversal of a packet: one walk of the tree, each visit carrying the set of
+    /// rays that may hit it; rays leave every set once they hit something. Where the packet
+    /// has a bundle bound, a node's children are culled for all its rays at once and each
+    /// child the bundle hits is tested against the rays' lanes together; otherwise each ray
+    /// tests the node alone. Returns the mask of occluded rays.
+    #[inline(always)]
+    fn traverse_occ<const GUARD: bool, const AVX2: bool>(&self, p: &OccPacket) -> u32 {
+        let mut stack = [MaybeUninit::<(Entry, u32)>::uninit(); STACK8];
+        let mut sp = 0usize;
+        let mut done = 0u32;
+        let mut cur = (Entry::new(0, 0, 0.0), p.valid);
+        loop {
+            let (e, rays) = (cur.0, cur.1 & !done);
+            if rays != 0 && e.n() == 0 {
+                let node = &self.nodes[e.a() as usize];
+                let mut child_rays = [0u32; WIDTH];
+                match p.ia.as_ref().filter(|_| rays.count_ones() >= IA_MIN_RAYS) {
+                    Some(ia) => {
+                        #[cfg(target_arch = "x86_64")]
+                        // SAFETY: AVX2 = true only inside `occ_packet_avx2` (as in `test8`).
+                        let hit = if AVX2 {
+                            unsafe { ia.test8_avx2(node, p.t_min_lo, p.t_max_hi) }
+                        } else {
+                            ia.test8(node, p.t_min_lo, p.t_max_hi)
+                        };
+                        #[cfg(not(target_arch = "x86_64"))]
+                        let hit = ia.test8(node, p.t_min_lo, p.t_max_hi);
+                        let mut h = hit;
+                        while h != 0 {
+                            let k = h.trailing_zeros() as usize;
+                            h &= h - 1;
+                            #[cfg(target_arch = "x86_64")]
+                            // SAFETY: as above.
+                            let m = if AVX2 {
+                                unsafe { p.lanes.test_child_avx2(node, k, ia.near) }
+                            } else {
+                                p.lanes.test_child(node, k, ia.near)
+                            };
+                            #[cfg(not(target_arch = "x86_64"))]
+                            let m = p.lanes.test_child(node, k, ia.near);
+                            child_rays[k] = m & rays;
+                        }
+                    }
+                    None => {
+                        let mut m = rays;
+                        while m != 0 {
+                            let i = m.trailing_zeros() as usize;
+                            m &= m - 1;
+                            // SAFETY: every ray in `valid` has its `tr` written.
+                            let tr = unsafe { p.tr[i].assume_init_ref() };
+                            let (hit, _) = test8::<GUARD, AVX2>(tr, node, p.lanes.t_min[i], p.lanes.t_max[i]);
+                            for (k, c) in child_rays.iter_mut().enumerate() {
+                                *c |= (hit >> k & 1) << i;
+                            }
+                        }
+                    }
+                }
+                for k in (0..WIDTH).rev() {
+                    if child_rays[k] != 0 {
+                        stack[sp].write((Entry::new(node.child[k], node.count[k], 0.0), child_rays[k]));
+                        sp += 1;
+                    }
+                }
+            } else if rays != 0 {
+                let mut m = rays;
+                while m != 0 {
+                    let i = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let (mut t_hi, mut best) = (p.lanes.t_max[i], None);
+                    // SAFETY: every ray in `valid` has its `rs` written.
+                    let rs = unsafe { p.rs[i].assume_init_ref() };
+                    if self.leaf::<true>(e, rs, p.lanes.t_min[i], &mut t_hi, &mut best) {
+                        done |= 1 << i;
+                    }
+                }
+                if done == p.valid {
+                    return done;
+                }
+            }
+            if sp == 0 {
+                return done;
             }
             sp -= 1;
             // SAFETY: every entry below sp was written before sp passed it.
@@ -1421,7 +1786,45 @@ mod tests {
         for isa in Isa::available() {
             assert_eq!(bvh.occluded_isa(isa, ray, t_min, t_max), base, "{isa:?} vs Baseline, {ray:?}");
         }
+        occl_packet_agrees(bvh, ray, t_min, t_max);
         base
+    }
+
+    /// Traces `ray` in an any-hit packet of neighbours from other origins (shadow rays of a
+    /// pixel block: origins spread, directions towards one point or parallel, some with
+    /// other intervals, a few with another direction sign, packets of 1 to PACKET rays) on
+    /// every ISA; asserts every lane equals the single-ray answer.
+    fn occl_packet_agrees(bvh: &Bvh, ray: &Ray, t_min: f32, t_max: f32) {
+        let h = ray.origin.y.to_bits() ^ ray.dir.x.to_bits().rotate_left(9) ^ ray.dir.z.to_bits().rotate_left(17);
+        let len = 1 + (h as usize % PACKET);
+        let lane = (h as usize / PACKET) % len;
+        let scale = ray.dir.length();
+        // Spread of the origins: a pixel block on a near surface, or a wide one.
+        let spread = if h & (1 << 21) != 0 { 0.02 } else { 0.5 };
+        let target = ray.origin + ray.dir * 3.0;
+        let mut rays = [*ray; PACKET];
+        let (mut lo, mut hi) = ([t_min; PACKET], [t_max; PACKET]);
+        for i in (0..len).filter(|&i| i != lane) {
+            let j = (i as f32 - 7.5) * spread / 8.0;
+            let o = ray.origin + Vec3::new(j, 0.7 * j, -0.4 * j) * scale;
+            // Towards one point (a point light) or parallel (a directional light).
+            let d = if h & (1 << 22) != 0 { target - o } else { ray.dir };
+            rays[i] = Ray::new(o, if i == 11 { -d } else { d });
+            if i % 5 == 0 {
+                hi[i] = t_max * 0.5;
+            }
+            if i % 7 == 0 {
+                lo[i] = t_min + 0.1;
+            }
+        }
+        for isa in Isa::available() {
+            let mut out = [false; PACKET];
+            bvh.occluded_packet_isa(isa, &rays[..len], &lo[..len], &hi[..len], &mut out[..len]);
+            for i in 0..len {
+                let want = bvh.occluded_isa(Isa::Baseline, &rays[i], lo[i], hi[i]);
+                assert_eq!(out[i], want, "{isa:?} any-hit packet lane {i}/{len}: {:?}", rays[i]);
+            }
+        }
     }
 
     /// Random soup: mostly small triangles, some large, clusters of

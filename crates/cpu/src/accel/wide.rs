@@ -221,6 +221,86 @@ impl IaRay {
     }
 }
 
+/// A bundle of rays from different origins whose direction components share their signs
+/// (and that need no NaN guard), bounded by interval arithmetic over both the shifted origins
+/// and `1/d`: per axis the rays' `org_near` lie in `[near_lo, near_hi]`, their `org_far` in
+/// `[far_lo, far_hi]` and their `1/d` in `[inv_lo, inv_hi]` (one sign). [`IaBundle::test8`]
+/// is conservative for every ray of the bundle *as computed*: a ray's near distance is the
+/// rounded `(plane - org_near) * inv`, rounding is monotonic in each operand, and the exact
+/// product over a box of operands takes its extremes at the corners, so the least of the
+/// four rounded corner products bounds it from below (the greatest bounds far distances from
+/// above); a child any ray of the bundle hits (by [`TravRay::test8`]) is hit by the bundle.
+/// Shadow rays of a pixel block towards one light are such a bundle.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct IaBundle {
+    pub near_lo: [f32; 3],
+    pub near_hi: [f32; 3],
+    pub far_lo: [f32; 3],
+    pub far_hi: [f32; 3],
+    pub inv_lo: [f32; 3],
+    pub inv_hi: [f32; 3],
+    pub near: [usize; 3],
+}
+
+impl IaBundle {
+    /// Conservative slab test of all eight children for the bundle against `[t_min, t_max]`
+    /// (the least `t_min` and greatest `t_max` of its rays): the hit mask.
+    #[inline(always)]
+    pub fn test8(&self, n: &Node8, t_min: f32, t_max: f32) -> u32 {
+        let mut mask = 0;
+        for half in 0..2 {
+            let r = half * 4..half * 4 + 4;
+            let mut tn = Vec4::splat(t_min);
+            let mut tf = Vec4::splat(t_max);
+            for a in 0..3 {
+                let near = Vec4::from_slice(&n.b[a][self.near[a] & 1][r.clone()]);
+                let far = Vec4::from_slice(&n.b[a][(self.near[a] & 1) ^ 1][r.clone()]);
+                let (lo, hi) = (Vec4::splat(self.inv_lo[a]), Vec4::splat(self.inv_hi[a]));
+                let (x0, x1) = (near - Vec4::splat(self.near_hi[a]), near - Vec4::splat(self.near_lo[a]));
+                let (y0, y1) = (far - Vec4::splat(self.far_hi[a]), far - Vec4::splat(self.far_lo[a]));
+                tn = max4(tn, min4(min4(x0 * lo, x0 * hi), min4(x1 * lo, x1 * hi)));
+                tf = min4(tf, max4(max4(y0 * lo, y0 * hi), max4(y1 * lo, y1 * hi)));
+            }
+            mask |= (tn.cmple(tf).bitmask()) << (half * 4);
+        }
+        mask
+    }
+
+    /// [`IaBundle::test8`] as 8-lane AVX2 operations; the same mask.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub unsafe fn test8_avx2(&self, n: &Node8, t_min: f32, t_max: f32) -> u32 {
+        use std::arch::x86_64::*;
+        let mut tn = _mm256_set1_ps(t_min);
+        let mut tf = _mm256_set1_ps(t_max);
+        for a in 0..3 {
+            // SAFETY: as in `TravRay::test8_avx2`.
+            let near = unsafe { _mm256_load_ps(n.b[a][self.near[a]].as_ptr()) };
+            let far = unsafe { _mm256_load_ps(n.b[a][1 - self.near[a]].as_ptr()) };
+            let (lo, hi) = (_mm256_set1_ps(self.inv_lo[a]), _mm256_set1_ps(self.inv_hi[a]));
+            let x0 = _mm256_sub_ps(near, _mm256_set1_ps(self.near_hi[a]));
+            let x1 = _mm256_sub_ps(near, _mm256_set1_ps(self.near_lo[a]));
+            let y0 = _mm256_sub_ps(far, _mm256_set1_ps(self.far_hi[a]));
+            let y1 = _mm256_sub_ps(far, _mm256_set1_ps(self.far_lo[a]));
+            let t0 = _mm256_min_ps(
+                _mm256_min_ps(_mm256_mul_ps(x0, lo), _mm256_mul_ps(x0, hi)),
+                _mm256_min_ps(_mm256_mul_ps(x1, lo), _mm256_mul_ps(x1, hi)),
+            );
+            let t1 = _mm256_max_ps(
+                _mm256_max_ps(_mm256_mul_ps(y0, lo), _mm256_mul_ps(y0, hi)),
+                _mm256_max_ps(_mm256_mul_ps(y1, lo), _mm256_mul_ps(y1, hi)),
+            );
+            tn = _mm256_max_ps(t0, tn);
+            tf = _mm256_min_ps(t1, tf);
+        }
+        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32
+    }
+}
+
 /// `max(acc, t)` lane-wise with SSE `maxps` semantics (`t > acc ? t : acc`) on every target,
 /// so that the portable build agrees with the x86 ones bit for bit.
 #[inline(always)]

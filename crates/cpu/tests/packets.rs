@@ -1,0 +1,101 @@
+//! The frame loop's packets change no pixel: a frame rendered as the engine casts it (camera
+//! rays of a pixel block as one packet, the block's shadow rays towards each light as one
+//! packet, no random stream seeded where the engine draws none) equals, bit for bit, the
+//! frame rendered one camera ray at a time through `Integrator::radiance` with every sample's
+//! stream seeded.
+
+mod common;
+
+use glam::Vec3;
+use illum_core::light::{Falloff, Light, LightKind};
+use illum_core::scene::Scene;
+use illum_core::shading::Convention;
+use illum_cpu::render::{render_with, Integrator, RenderOptions};
+use illum_cpu::sampling::Rng;
+use illum_cpu::trace::Tracer;
+use illum_cpu::World;
+
+/// The tracer seen only through `radiance`: the default per-ray block and seeded streams.
+struct OneByOne<'a>(&'a Tracer<'a>);
+
+impl Integrator for OneByOne<'_> {
+    fn radiance(&self, origin: Vec3, dir: Vec3, rng: &mut Rng, rays: &mut u64) -> Vec3 {
+        self.0.radiance(origin, dir, rng, rays)
+    }
+}
+
+/// Renders `scene` both ways; asserts every pixel's bits and the ray count agree, and that
+/// some pixels are lit and some shadowed (so the comparison covers both).
+fn assert_packets_change_nothing(name: &str, scene: &Scene) {
+    let world = World::new(scene);
+    let tracer = Tracer::new(scene, &world);
+    let opts = RenderOptions { threads: 1, ..Default::default() };
+    let fast = render_with(scene, &tracer, &opts).unwrap();
+    let slow = render_with(scene, &OneByOne(&tracer), &opts).unwrap();
+    assert_eq!(fast.rays, slow.rays, "{name}: rays cast");
+    let mut differ = 0;
+    for (a, b) in fast.image.pixels.iter().zip(&slow.image.pixels) {
+        if a.to_array().map(f32::to_bits) != b.to_array().map(f32::to_bits) {
+            differ += 1;
+        }
+    }
+    assert_eq!(differ, 0, "{name}: {differ} of {} pixels differ", fast.image.pixels.len());
+    let lit = fast.image.pixels.iter().filter(|p| p.max_element() > 0.0).count();
+    assert!(lit > fast.image.pixels.len() / 10, "{name}: only {lit} lit pixels");
+}
+
+/// A bumpy mesh sphere on a plane under point, spot and directional lights (all shadowing),
+/// with a mirror sphere beside it (its reflected rays shade one point at a time).
+fn mesh_scene(convention: Convention) -> Scene {
+    let mut s = illum_cpu::bench::displaced_sphere_scene(20_000);
+    (s.render.width, s.render.height) = (160, 96);
+    s.render.convention = convention;
+    s.lights.push(Light {
+        kind: LightKind::Spot {
+            position: Vec3::new(-2.0, 3.0, 1.5),
+            direction: Vec3::new(2.0, -3.0, -1.5).normalize(),
+            cutoff: 25f32.to_radians(),
+            exponent: 0.0,
+            power: 300.0,
+            falloff: Falloff::Smooth { inner: 15f32.to_radians() },
+        },
+        color: Vec3::new(0.8, 0.9, 1.0),
+        shadows: true,
+        range: None,
+    });
+    s.lights.push(Light {
+        kind: LightKind::Point { position: Vec3::new(1.5, 2.5, 2.0), power: 200.0 },
+        color: Vec3::ONE,
+        shadows: true,
+        range: Some(8.0),
+    });
+    s
+}
+
+#[test]
+fn packets_equal_one_ray_at_a_time_on_a_mesh_under_every_light_type() {
+    for conv in [Convention::Physical, Convention::Lecture] {
+        assert_packets_change_nothing(&format!("mesh, {conv:?}"), &mesh_scene(conv));
+    }
+}
+
+#[test]
+fn packets_equal_one_ray_at_a_time_on_the_built_in_scenes() {
+    for name in illum_core::demo::names() {
+        let mut s = illum_core::demo::load(name).unwrap();
+        (s.render.width, s.render.height) = (128, 96);
+        s.render.samples = s.render.samples.min(2);
+        assert_packets_change_nothing(name, &s);
+    }
+}
+
+#[test]
+fn packets_equal_one_ray_at_a_time_with_shadows_off_and_with_ambient_occlusion() {
+    let mut s = mesh_scene(Convention::Physical);
+    s.lights[1].shadows = false;
+    assert_packets_change_nothing("one light unshadowed", &s);
+    // Ambient occlusion draws from every sample's stream.
+    s.ambient.irradiance = illum_core::scene::AmbientIrradiance::Value(0.5);
+    s.ambient.occlusion_samples = 4;
+    assert_packets_change_nothing("ambient occlusion", &s);
+}
