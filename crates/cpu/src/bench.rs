@@ -273,18 +273,14 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             chunks
                 .par_iter()
                 .map(|c| {
-                    const P: usize = crate::accel::PACKET;
                     let mut hits = 0;
-                    let mut blocked = [false; P];
-                    let (mut o, mut d, mut t) = ([Vec3::ZERO; P], [Vec3::Z; P], [0.0; P]);
                     for p in c.chunk_by(|a, b| a.packet == b.packet) {
+                        let mut packet = crate::accel::RayPacket::default();
                         for (i, r) in p.iter().enumerate() {
-                            (o[i], d[i], t[i]) = (r.origin, r.dir, r.t_max);
+                            packet.set(i, r.origin, r.dir, 0.0, r.t_max);
                         }
-                        let n = p.len();
-                        let out = &mut blocked[..n];
-                        world.occluded_packet(&o[..n], &d[..n], 0.0, &t[..n], out);
-                        hits += out.iter().filter(|&&b| b).count();
+                        packet.len = p.len();
+                        hits += world.occluded_packet(&packet).count_ones() as usize;
                     }
                     hits
                 })

@@ -26,10 +26,11 @@
 use std::mem::MaybeUninit;
 
 use glam::Vec3;
-use illum_core::light::LightSample;
+use illum_core::light::{LightSample, PreparedLight};
 use illum_core::scene::Scene;
 use illum_core::shading::{ambient_term, light_terms, Convention, Material, Terms};
 
+use crate::accel::RayPacket;
 use crate::layers::Layers;
 use crate::render::Integrator;
 use crate::sampling::{cosine_hemisphere, stratified_2d, Rng};
@@ -41,6 +42,8 @@ pub struct Tracer<'a> {
     /// E_a per RGB channel, W/m² (resolved "auto").
     pub e_a: Vec3,
     convention: Convention,
+    /// The scene's point, spot and directional lights, prepared for sampling.
+    lights: Vec<PreparedLight<'a>>,
 }
 
 /// Everything a shading point produced, by term (the sum is the radiance).
@@ -67,16 +70,6 @@ struct Point<'h> {
     out: Shaded,
 }
 
-/// The initialised prefix of uninitialised storage.
-///
-/// # Safety
-/// Every element of `a` must have been written.
-#[inline(always)]
-unsafe fn init<T>(a: &[MaybeUninit<T>]) -> &[T] {
-    // SAFETY: MaybeUninit<T> has T's layout, and the caller vouches every element is written.
-    unsafe { &*(a as *const [MaybeUninit<T>] as *const [T]) }
-}
-
 impl Shaded {
     pub fn total(&self) -> Vec3 {
         self.emission + self.terms.total() + self.mirror
@@ -85,7 +78,13 @@ impl Shaded {
 
 impl<'a> Tracer<'a> {
     pub fn new(scene: &'a Scene, world: &'a World) -> Tracer<'a> {
-        Tracer { scene, world, e_a: illum_core::ambient::irradiance(scene), convention: scene.render.convention }
+        Tracer {
+            scene,
+            world,
+            e_a: illum_core::ambient::irradiance(scene),
+            convention: scene.render.convention,
+            lights: scene.lights.iter().map(|l| l.prepare()).collect(),
+        }
     }
 
     /// The shadow ray for S_i of a light seen from the hit along unit `l` at distance `dist`:
@@ -219,26 +218,22 @@ impl<'a> Tracer<'a> {
         /// Lights sampled per pass (their samples are held for all points at once).
         const L: usize = 4;
         assert!(pts.len() <= N && N <= crate::accel::PACKET, "Tracer::direct");
-        for lights in self.scene.lights.chunks(L) {
+        for lights in self.lights.chunks(L) {
             // Per light: each point's sample (where `has` has its bit), whether it faces the
             // light (`lit`) and whether it sees it (`vis`). Uninitialised storage: a pixel
             // block's worth, zeroed per block, cost as much as a light's shading.
             let mut eval = [[MaybeUninit::<LightSample>::uninit(); N]; L];
             let (mut has, mut lit, mut vis) = ([0u32; L], [0u32; L], [0u32; L]);
             for (li, light) in lights.iter().enumerate() {
-                let mut origins = [MaybeUninit::<Vec3>::uninit(); N];
-                let mut dirs = [MaybeUninit::<Vec3>::uninit(); N];
-                let mut t_max = [MaybeUninit::<f32>::uninit(); N];
+                let mut packet = RayPacket::default();
                 let mut ray_of = [0u8; N];
                 let mut k = 0;
                 for (j, pt) in pts.iter().enumerate() {
                     let Some(ls) = light.sample(pt.hit.p) else { continue };
                     let faces = pt.n.dot(ls.l) > 0.0 && ls.e > 0.0;
-                    if faces && light.shadows {
+                    if faces && light.light.shadows {
                         let (o, t) = self.shadow_ray(pt.hit, pt.ng, ls.l, ls.distance);
-                        origins[k].write(o);
-                        dirs[k].write(ls.l);
-                        t_max[k].write(t);
+                        packet.set(k, o, ls.l, 0.0, t);
                         ray_of[k] = j as u8;
                         k += 1;
                     }
@@ -247,17 +242,15 @@ impl<'a> Tracer<'a> {
                     lit[li] |= u32::from(faces) << j;
                 }
                 vis[li] = lit[li];
+                packet.len = k;
                 *rays += k as u64;
-                // SAFETY: the first k entries of each were written above.
-                let (origins, dirs, t_max) = unsafe { (init(&origins[..k]), init(&dirs[..k]), init(&t_max[..k])) };
-                let mut blocked = [false; N];
-                if k == 1 {
-                    blocked[0] = self.world.occluded(origins[0], dirs[0], 0.0, t_max[0]);
-                } else if k > 1 {
-                    self.world.occluded_packet(origins, dirs, 0.0, t_max, &mut blocked[..k]);
-                }
-                for r in 0..k {
-                    vis[li] &= !(u32::from(blocked[r]) << ray_of[r]);
+                let blocked = match k {
+                    0 => 0,
+                    1 => u32::from(self.world.occluded(packet.origin(0), packet.dir(0), 0.0, packet.t_max[0])),
+                    _ => self.world.occluded_packet(&packet),
+                };
+                for (r, &j) in ray_of[..k].iter().enumerate() {
+                    vis[li] &= !((blocked >> r & 1) << j);
                 }
             }
             for (j, pt) in pts.iter_mut().enumerate() {
@@ -274,7 +267,7 @@ impl<'a> Tracer<'a> {
                         pt.out.shadow_rays += 1;
                         pt.out.shadow_blocked += (s == 0.0) as u32;
                     }
-                    terms += light_terms(m, self.convention, pt.n, pt.v, ls.l, ls.e, light.color, s);
+                    terms += light_terms(m, self.convention, pt.n, pt.v, ls.l, ls.e, light.light.color, s);
                 }
                 pt.out.terms = terms;
             }

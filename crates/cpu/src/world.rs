@@ -5,7 +5,7 @@
 use glam::{Vec2, Vec3};
 use illum_core::scene::{Scene, Shape};
 
-use crate::accel::{Bvh, Ray, TriHit};
+use crate::accel::{Bvh, Ray, RayPacket, TriHit};
 
 /// `Hit::light` of a surface that is not an area light.
 pub const NO_LIGHT: u32 = u32::MAX;
@@ -226,37 +226,21 @@ impl World {
         }
     }
 
-    /// [`World::occluded`] for up to [`crate::accel::PACKET`] rays at once (shadow rays of a
-    /// pixel block): `out[i]` is exactly `occluded(origins[i], dirs[i], t_min, t_max[i])`.
-    /// The analytic shapes are tested ray by ray, the BVH with the rays they leave open as
-    /// one packet ([`Bvh::occluded_packet`]).
-    pub fn occluded_packet(&self, origins: &[Vec3], dirs: &[Vec3], t_min: f32, t_max: &[f32], out: &mut [bool]) {
-        const P: usize = crate::accel::PACKET;
-        let n = origins.len();
-        assert!(n <= P && dirs.len() == n && t_max.len() == n && out.len() == n, "World::occluded_packet");
-        let mut rays = [Ray { origin: Vec3::ZERO, dir: Vec3::Z }; P];
-        let mut open = [0usize; P];
-        let mut k = 0;
-        for i in 0..n {
-            out[i] = self.occluded_analytic(origins[i], dirs[i], t_min, t_max[i]);
-            if !out[i] {
-                rays[k] = Ray { origin: origins[i], dir: dirs[i] };
-                open[k] = i;
-                k += 1;
-            }
+    /// [`World::occluded`] for the rays of a packet at once (shadow rays of a pixel block):
+    /// bit `i` of the result is exactly `occluded` of ray `i` on its interval. The analytic
+    /// shapes are tested ray by ray, the BVH with the rays they leave open as one packet
+    /// ([`Bvh::occluded_packet`]).
+    pub fn occluded_packet(&self, rays: &RayPacket) -> u32 {
+        let mut blocked = 0u32;
+        for i in 0..rays.len {
+            let hit = self.occluded_analytic(rays.origin(i), rays.dir(i), rays.t_min[i], rays.t_max[i]);
+            blocked |= u32::from(hit) << i;
         }
-        if k == 0 {
-            return;
+        let all = (1u32 << rays.len) - 1;
+        if blocked == all {
+            return blocked;
         }
-        let mut hi = [0.0f32; P];
-        for j in 0..k {
-            hi[j] = t_max[open[j]];
-        }
-        let mut hit = [false; P];
-        self.bvh.occluded_packet(&rays[..k], &[t_min; P][..k], &hi[..k], &mut hit[..k]);
-        for j in 0..k {
-            out[open[j]] = hit[j];
-        }
+        blocked | self.bvh.occluded_packet(rays, all & !blocked)
     }
 
     /// The closest analytic shape (sphere, quad, plane) on the ray: its t (or `t_max`) and hit.

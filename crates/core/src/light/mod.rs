@@ -50,8 +50,34 @@ impl Light {
     /// cone, or at the light's own position).
     #[inline]
     pub fn sample(&self, x: Vec3) -> Option<LightSample> {
+        self.prepare().sample(x)
+    }
+
+    /// The light with what its samples need computed once (a spot's cone cosines), for an
+    /// engine that samples it at every shading point.
+    pub fn prepare(&self) -> PreparedLight<'_> {
+        let cone = match self.kind {
+            LightKind::Spot { cutoff, exponent, falloff, .. } => Some(spot::Cone::new(cutoff, exponent, falloff)),
+            _ => None,
+        };
+        PreparedLight { light: self, cone }
+    }
+}
+
+/// A [`Light`] prepared for sampling ([`Light::prepare`]); [`PreparedLight::sample`] is
+/// [`Light::sample`], bit for bit.
+#[derive(Debug, Clone, Copy)]
+pub struct PreparedLight<'a> {
+    pub light: &'a Light,
+    cone: Option<spot::Cone>,
+}
+
+impl PreparedLight<'_> {
+    /// [`Light::sample`].
+    #[inline]
+    pub fn sample(&self, x: Vec3) -> Option<LightSample> {
         let s = self.sample_unlimited(x)?;
-        match self.range {
+        match self.light.range {
             Some(r) if s.distance.is_finite() => {
                 let w = (1.0 - (s.distance / r).powi(4)).clamp(0.0, 1.0);
                 (w > 0.0).then_some(LightSample { e: s.e * w, ..s })
@@ -62,15 +88,18 @@ impl Light {
 
     #[inline]
     fn sample_unlimited(&self, x: Vec3) -> Option<LightSample> {
-        match &self.kind {
-            LightKind::Point { position, power } => point::sample(*position, *power, x),
-            LightKind::Directional { direction, irradiance } => Some(directional::sample(*direction, *irradiance)),
-            LightKind::Spot { position, direction, cutoff, exponent, power, falloff } => {
-                spot::sample(*position, *direction, *cutoff, *exponent, *power, *falloff, x)
+        match (&self.light.kind, &self.cone) {
+            (LightKind::Point { position, power }, _) => point::sample(*position, *power, x),
+            (LightKind::Directional { direction, irradiance }, _) => Some(directional::sample(*direction, *irradiance)),
+            (LightKind::Spot { position, direction, cutoff, exponent, power, falloff }, cone) => {
+                let cone = cone.unwrap_or_else(|| spot::Cone::new(*cutoff, *exponent, *falloff));
+                spot::sample_cone(*position, *direction, &cone, *power, x)
             }
         }
     }
+}
 
+impl Light {
     pub fn type_name(&self) -> &'static str {
         match self.kind {
             LightKind::Point { .. } => "point",

@@ -30,17 +30,44 @@ pub fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
 /// The spot attenuation factor for cos α = −I·D (dimensionless), 0 outside the cone.
 #[inline]
 pub fn spot_factor(cos_alpha: f32, cutoff: f32, exponent: f32, falloff: Falloff) -> f32 {
-    let cos_theta = cutoff.cos();
-    match falloff {
-        Falloff::Warn => {
-            // acos(−I·D) < θ ⇔ −I·D > cos θ (acos is decreasing).
-            if cos_alpha > cos_theta {
-                (cos_alpha / cos_theta).powf(exponent)
-            } else {
-                0.0
+    Cone::new(cutoff, exponent, falloff).factor(cos_alpha)
+}
+
+/// A spot's cone with the cosines its factor needs computed once (an engine samples one
+/// light at every shading point); [`Cone::factor`] is [`spot_factor`], bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cone {
+    /// cos θ.
+    pub cos_cutoff: f32,
+    pub exponent: f32,
+    /// cos θ_inner for the smooth falloff; None for Warn's.
+    pub cos_inner: Option<f32>,
+}
+
+impl Cone {
+    pub fn new(cutoff: f32, exponent: f32, falloff: Falloff) -> Cone {
+        let cos_inner = match falloff {
+            Falloff::Warn => None,
+            Falloff::Smooth { inner } => Some(inner.cos()),
+        };
+        Cone { cos_cutoff: cutoff.cos(), exponent, cos_inner }
+    }
+
+    /// The factor for cos α = −I·D.
+    #[inline]
+    pub fn factor(&self, cos_alpha: f32) -> f32 {
+        let cos_theta = self.cos_cutoff;
+        match self.cos_inner {
+            None => {
+                // acos(−I·D) < θ ⇔ −I·D > cos θ (acos is decreasing).
+                if cos_alpha > cos_theta {
+                    (cos_alpha / cos_theta).powf(self.exponent)
+                } else {
+                    0.0
+                }
             }
+            Some(cos_inner) => smoothstep(cos_theta, cos_inner, cos_alpha),
         }
-        Falloff::Smooth { inner } => smoothstep(cos_theta, inner.cos(), cos_alpha),
     }
 }
 
@@ -54,13 +81,19 @@ pub fn sample(
     falloff: Falloff,
     x: Vec3,
 ) -> Option<LightSample> {
+    sample_cone(position, direction, &Cone::new(cutoff, exponent, falloff), power, x)
+}
+
+/// [`sample`] with the cone's cosines precomputed.
+#[inline]
+pub fn sample_cone(position: Vec3, direction: Vec3, cone: &Cone, power: f32, x: Vec3) -> Option<LightSample> {
     let to_light = position - x;
     let d = to_light.length();
     if !(d > 0.0) {
         return None;
     }
     let i = to_light / d;
-    let k = spot_factor(-i.dot(direction), cutoff, exponent, falloff);
+    let k = cone.factor(-i.dot(direction));
     if k <= 0.0 {
         return None;
     }

@@ -36,7 +36,7 @@ use std::mem::MaybeUninit;
 
 use super::triangle::{self, Hit, RaySpace, TriVerts};
 use super::wide::{IaBundle, IaRay, Node8, TravRay, Tri4, WIDTH};
-use super::{Ray, TriHit};
+use super::{Ray, RayPacket, TriHit};
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
@@ -151,10 +151,11 @@ pub const PACKET: usize = 16;
 
 /// Per-ray state of a packet; lanes outside `valid` are unused.
 struct Packet {
-    rs: [RaySpace; PACKET],
-    tr: [TravRay; PACKET],
-    t_min: [f32; PACKET],
-    t_hi: [f32; PACKET],
+    rs: [MaybeUninit<RaySpace>; PACKET],
+    tr: [MaybeUninit<TravRay>; PACKET],
+    /// The rays' slab-test constants by lane; `lanes.t_max` is each ray's current `t_hi`
+    /// (its best hit so far).
+    lanes: RayLanes,
     valid: u32,
     /// The packet's interval bound, where its rays share origin and direction signs.
     ia: Option<IaRay>,
@@ -191,6 +192,24 @@ struct RayLanes {
 }
 
 impl RayLanes {
+    /// No rays: every lane misses every box.
+    const EMPTY: RayLanes = RayLanes {
+        org_near: [[0.0; PACKET]; 3],
+        org_far: [[0.0; PACKET]; 3],
+        inv: [[1.0; PACKET]; 3],
+        t_min: [f32::INFINITY; PACKET],
+        t_max: [f32::NEG_INFINITY; PACKET],
+    };
+
+    /// Lane `i`: the ray of `tr` on `[t_min, t_max]`.
+    #[inline(always)]
+    fn set(&mut self, i: usize, tr: &TravRay, t_min: f32, t_max: f32) {
+        for a in 0..3 {
+            (self.org_near[a][i], self.org_far[a][i], self.inv[a][i]) = (tr.org_near[a], tr.org_far[a], tr.inv[a]);
+        }
+        (self.t_min[i], self.t_max[i]) = (t_min, t_max);
+    }
+
     /// Which rays of the lanes hit child `k` of `n` (near planes per `near`, shared by every
     /// lane): each lane computes exactly what [`TravRay::test8`] computes for its ray, in the
     /// same order, so the mask is the rays' own single-ray masks for that child.
@@ -416,16 +435,14 @@ impl Bvh {
             return;
         }
         // Only the rays that can hit anything (see `cull_packet`) are set up.
-        let enter = self.cull_packet(rays, t_min, t_max);
+        let enter = self.cull_packet(&RayPacket::from_rays(rays, t_min, t_max));
         if enter == 0 {
             return;
         }
-        let Some(dummy) = RaySpace::with_inv(Vec3A::ZERO, Vec3A::X, Vec3A::X) else { return };
         let mut p = Packet {
-            rs: [dummy; PACKET],
-            tr: [TravRay::with_inv(Vec3A::ZERO, Vec3A::X, Vec3A::X, 0.0); PACKET],
-            t_min: [0.0; PACKET],
-            t_hi: [f32::NEG_INFINITY; PACKET],
+            rs: [const { MaybeUninit::uninit() }; PACKET],
+            tr: [const { MaybeUninit::uninit() }; PACKET],
+            lanes: RayLanes::EMPTY,
             valid: 0,
             ia: None,
             t_min_lo: f32::INFINITY,
@@ -448,7 +465,7 @@ impl Bvh {
             let pad = self.pad(o);
             let tr = TravRay::with_inv(o, d, inv, pad);
             guard |= tr.needs_nan_guard;
-            (p.t_min[i], p.t_hi[i]) = (lo, hi);
+            p.lanes.set(i, &tr, lo, hi);
             p.valid |= 1 << i;
             p.t_min_lo = p.t_min_lo.min(lo);
             match first {
@@ -459,7 +476,8 @@ impl Bvh {
                 }
             }
             (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
-            (p.rs[i], p.tr[i]) = (rs, tr);
+            p.rs[i].write(rs);
+            p.tr[i].write(tr);
         }
         // Same origin and padding: the packet's shifted origins are every ray's.
         let ia = first.map(|(o, d, pad, _)| {
@@ -500,43 +518,32 @@ impl Bvh {
         }
     }
 
-    /// Occlusion of up to [`PACKET`] rays traced together: `out[i]` is exactly what
-    /// [`Bvh::occluded`] returns for `rays[i]` on `(t_min[i], t_max[i])`. The rays may start
-    /// anywhere; where their direction components share signs (shadow rays of a pixel block
-    /// towards one light) interior nodes are tested once for the whole packet, conservatively
-    /// ([`IaBundle`]), and each ray still runs its own box test above the leaves and its own
-    /// triangle tests, so that it finds a hit exactly when it would alone (any hit in the
-    /// interval: the order of visits cannot change the answer).
-    ///
-    /// # Panics
-    /// If the slices' lengths differ or exceed [`PACKET`].
-    pub fn occluded_packet(&self, rays: &[Ray], t_min: &[f32], t_max: &[f32], out: &mut [bool]) {
-        self.occluded_packet_isa(self.isa, rays, t_min, t_max, out)
+    /// Occlusion of the rays of `rays` in `active` (bit `i`: lane `i`) traced together: bit
+    /// `i` of the result is exactly what [`Bvh::occluded`] returns for ray `i` on its interval.
+    /// The rays may start anywhere; where their direction components share signs (shadow
+    /// rays of a pixel block towards one light) interior nodes are tested once for the whole
+    /// packet, conservatively ([`IaBundle`]), each child it hits against all the rays' lanes
+    /// at once (each lane exactly its ray's own box test), and each ray runs its own triangle
+    /// tests, so that it finds a hit exactly when it would alone (any hit in the interval:
+    /// the order of visits cannot change the answer).
+    pub fn occluded_packet(&self, rays: &RayPacket, active: u32) -> u32 {
+        self.occluded_packet_isa(self.isa, rays, active)
     }
 
     /// [`Bvh::occluded_packet`] on the instruction set `isa`.
     #[doc(hidden)]
-    pub fn occluded_packet_isa(&self, isa: Isa, rays: &[Ray], t_min: &[f32], t_max: &[f32], out: &mut [bool]) {
-        let n = rays.len();
-        assert!(n <= PACKET && t_min.len() == n && t_max.len() == n && out.len() == n, "Bvh::occluded_packet");
-        out.fill(false);
+    pub fn occluded_packet_isa(&self, isa: Isa, rays: &RayPacket, active: u32) -> u32 {
         if self.tri_count == 0 {
-            return;
+            return 0;
         }
-        let enter = self.cull_packet(rays, t_min, t_max);
+        let enter = self.cull_packet(rays) & active;
         if enter == 0 {
-            return;
+            return 0;
         }
         let mut p = OccPacket {
             rs: [const { MaybeUninit::uninit() }; PACKET],
             tr: [const { MaybeUninit::uninit() }; PACKET],
-            lanes: RayLanes {
-                org_near: [[0.0; PACKET]; 3],
-                org_far: [[0.0; PACKET]; 3],
-                inv: [[1.0; PACKET]; 3],
-                t_min: [f32::INFINITY; PACKET],
-                t_max: [f32::NEG_INFINITY; PACKET],
-            },
+            lanes: RayLanes::EMPTY,
             valid: 0,
             ia: None,
             t_min_lo: f32::INFINITY,
@@ -552,7 +559,7 @@ impl Bvh {
         while m != 0 {
             let i = m.trailing_zeros() as usize;
             m &= m - 1;
-            let (o, d) = (Vec3A::from(rays[i].origin), Vec3A::from(rays[i].dir));
+            let (o, d) = (Vec3A::from(rays.origin(i)), Vec3A::from(rays.dir(i)));
             let inv = Vec3A::ONE / d;
             let Some(rs) = RaySpace::with_inv(o, d, inv) else { continue };
             let pad = self.pad(o);
@@ -565,12 +572,8 @@ impl Bvh {
             (far_lo, far_hi) = (far_lo.min(of), far_hi.max(of));
             (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
             (sign_and, sign_or) = (sign_and & tr.signs, sign_or | tr.signs);
-            let (lo, hi) = (t_min[i], t_max[i]);
-            let l = &mut p.lanes;
-            for a in 0..3 {
-                (l.org_near[a][i], l.org_far[a][i], l.inv[a][i]) = (on[a], of[a], inv[a]);
-            }
-            (l.t_min[i], l.t_max[i]) = (lo, hi);
+            let (lo, hi) = (rays.t_min[i], rays.t_max[i]);
+            p.lanes.set(i, &tr, lo, hi);
             p.t_min_lo = p.t_min_lo.min(lo);
             p.t_max_hi = p.t_max_hi.max(hi);
             p.valid |= 1 << i;
@@ -578,7 +581,7 @@ impl Bvh {
             p.tr[i].write(tr);
         }
         if p.valid == 0 {
-            return;
+            return 0;
         }
         if sign_and == sign_or && !guard && p.valid.count_ones() >= IA_MIN_RAYS {
             let near = [sign_or as usize & 1, (sign_or as usize >> 1) & 1, (sign_or as usize >> 2) & 1];
@@ -592,7 +595,7 @@ impl Bvh {
                 near,
             });
         }
-        let hit = match (isa, guard) {
+        match (isa, guard) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
             (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe { self.occ_packet_avx2::<false>(&p) },
@@ -600,9 +603,6 @@ impl Bvh {
             (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe { self.occ_packet_avx2::<true>(&p) },
             (_, false) => self.occ_packet_baseline::<false>(&p),
             (_, true) => self.occ_packet_baseline::<true>(&p),
-        };
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = hit >> i & 1 != 0;
         }
     }
 
@@ -848,23 +848,16 @@ impl Bvh {
     /// infinite `1/d` component take the scalar test). Packets of a floor's shadow rays are
     /// often mixed, which the branch-free form does not mind.
     #[inline(always)]
-    fn cull_packet(&self, rays: &[Ray], t_min: &[f32], t_max: &[f32]) -> u32 {
-        let n = rays.len();
-        let mut soa = [[0.0f32; PACKET]; 8];
-        for (i, r) in rays.iter().enumerate() {
-            let (o, d) = (r.origin, r.dir);
-            (soa[0][i], soa[1][i], soa[2][i]) = (o.x, o.y, o.z);
-            (soa[3][i], soa[4][i], soa[5][i]) = (d.x, d.y, d.z);
-            (soa[6][i], soa[7][i]) = (t_min[i], t_max[i]);
-        }
+    fn cull_packet(&self, p: &RayPacket) -> u32 {
+        let n = p.len;
         let (b0, b1) = (self.bounds.0, self.bounds.1);
         let two_pad = Vec4::splat(2.0 * PAD_ULPS * f32::EPSILON);
         let mut enter = 0u32;
         for q in 0..n.div_ceil(4) {
             let r = q * 4..q * 4 + 4;
-            let lane = |k: usize| Vec4::from_slice(&soa[k][r.clone()]);
-            let (o, d) = ([lane(0), lane(1), lane(2)], [lane(3), lane(4), lane(5)]);
-            let (lo_t, hi_t) = (lane(6), lane(7));
+            let lane = |v: &[f32; PACKET]| Vec4::from_slice(&v[r.clone()]);
+            let (o, d) = (p.org.each_ref().map(lane), p.dir.each_ref().map(lane));
+            let (lo_t, hi_t) = (lane(&p.t_min), lane(&p.t_max));
             let inv = d.map(|d| Vec4::ONE / d);
             let finite = |v: Vec4| v.abs().cmplt(Vec4::INFINITY);
             let ok = lo_t.cmplt(hi_t)
@@ -898,8 +891,8 @@ impl Bvh {
                 let k = slow.trailing_zeros() as usize;
                 slow &= slow - 1;
                 let i = q * 4 + k;
-                let (o, d) = (Vec3A::from(rays[i].origin), Vec3A::from(rays[i].dir));
-                enter |= u32::from(self.hits_bounds(o, d, Vec3A::ONE / d, t_min[i], t_max[i])) << i;
+                let (o, d) = (Vec3A::from(p.origin(i)), Vec3A::from(p.dir(i)));
+                enter |= u32::from(self.hits_bounds(o, d, Vec3A::ONE / d, p.t_min[i], p.t_max[i])) << i;
             }
         }
         enter & ((1u32 << n) - 1)
@@ -948,33 +941,44 @@ impl Bvh {
                 let node = &self.nodes[e.a() as usize];
                 let mut child_rays = [0u32; WIDTH];
                 let mut t_near = [f32::INFINITY; WIDTH];
-                // One conservative test for the whole packet where it has a bound; exact
-                // per-ray tests where leaves are hit (so that a leaf is tested only by the
-                // rays that hit its box) or the packet has no bound.
-                let mut per_ray = true;
-                if let Some(ia) = &p.ia {
-                    // Lanes outside the packet hold -inf.
-                    let t_hi = p.t_hi.iter().fold(f32::NEG_INFINITY, |m, &t| if t > m { t } else { m });
-                    let (hit, tn) = ia.test8(node, p.t_min_lo, t_hi);
-                    let leaves = (0..WIDTH).fold(0u32, |m, k| m | u32::from(node.count[k] != 0) << k);
-                    if hit & leaves == 0 {
-                        per_ray = false;
-                        for k in 0..WIDTH {
-                            if (hit >> k) & 1 != 0 {
-                                (child_rays[k], t_near[k]) = (rays, tn[k]);
-                            }
+                // One conservative test for the whole packet where it has a bound, then each
+                // child it hits against all the rays' lanes at once (each lane exactly its
+                // ray's own test), ordered by the bound's entry distance; the exact per-ray
+                // tests where the packet has no bound.
+                match &p.ia {
+                    Some(ia) => {
+                        // Lanes outside the packet hold -inf.
+                        let t_hi = p.lanes.t_max.iter().fold(f32::NEG_INFINITY, |m, &t| if t > m { t } else { m });
+                        let (mut hit, tn) = ia.test8(node, p.t_min_lo, t_hi);
+                        while hit != 0 {
+                            let k = hit.trailing_zeros() as usize;
+                            hit &= hit - 1;
+                            #[cfg(target_arch = "x86_64")]
+                            // SAFETY: AVX2 = true only inside `packet_avx2` (as in `test8`).
+                            let m = if AVX2 {
+                                unsafe { p.lanes.test_child_avx2(node, k, ia.near) }
+                            } else {
+                                p.lanes.test_child(node, k, ia.near)
+                            };
+                            #[cfg(not(target_arch = "x86_64"))]
+                            let m = p.lanes.test_child(node, k, ia.near);
+                            (child_rays[k], t_near[k]) = (m & rays, tn[k]);
                         }
                     }
-                }
-                let mut m = if per_ray { rays } else { 0 };
-                while m != 0 {
-                    let i = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    let (hit, tn) = test8::<GUARD, AVX2>(&p.tr[i], node, p.t_min[i], p.t_hi[i]);
-                    for k in 0..WIDTH {
-                        let h = (hit >> k) & 1;
-                        child_rays[k] |= h << i;
-                        t_near[k] = if h != 0 && tn[k] < t_near[k] { tn[k] } else { t_near[k] };
+                    None => {
+                        let mut m = rays;
+                        while m != 0 {
+                            let i = m.trailing_zeros() as usize;
+                            m &= m - 1;
+                            // SAFETY: every ray in `valid` has its `tr` written.
+                            let tr = unsafe { p.tr[i].assume_init_ref() };
+                            let (hit, tn) = test8::<GUARD, AVX2>(tr, node, p.lanes.t_min[i], p.lanes.t_max[i]);
+                            for k in 0..WIDTH {
+                                let h = (hit >> k) & 1;
+                                child_rays[k] |= h << i;
+                                t_near[k] = if h != 0 && tn[k] < t_near[k] { tn[k] } else { t_near[k] };
+                            }
+                        }
                     }
                 }
                 let base = sp;
@@ -998,7 +1002,9 @@ impl Bvh {
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
-                    self.leaf::<false>(e, &p.rs[i], p.t_min[i], &mut p.t_hi[i], &mut best[i]);
+                    // SAFETY: every ray in `valid` has its `rs` written.
+                    let rs = unsafe { p.rs[i].assume_init_ref() };
+                    self.leaf::<false>(e, rs, p.lanes.t_min[i], &mut p.lanes.t_max[i], &mut best[i]);
                 }
             }
             if sp == 0 {
@@ -1818,11 +1824,15 @@ mod tests {
             }
         }
         for isa in Isa::available() {
-            let mut out = [false; PACKET];
-            bvh.occluded_packet_isa(isa, &rays[..len], &lo[..len], &hi[..len], &mut out[..len]);
-            for i in 0..len {
-                let want = bvh.occluded_isa(Isa::Baseline, &rays[i], lo[i], hi[i]);
-                assert_eq!(out[i], want, "{isa:?} any-hit packet lane {i}/{len}: {:?}", rays[i]);
+            let packet = RayPacket::from_rays(&rays[..len], &lo[..len], &hi[..len]);
+            // All lanes, and every other lane (the `active` mask).
+            for active in [u32::MAX, 0x5555] {
+                let out = bvh.occluded_packet_isa(isa, &packet, active);
+                for i in 0..len {
+                    let want = active >> i & 1 != 0 && bvh.occluded_isa(Isa::Baseline, &rays[i], lo[i], hi[i]);
+                    assert_eq!(out >> i & 1 != 0, want, "{isa:?} any-hit packet lane {i}/{len}: {:?}", rays[i]);
+                }
+                assert_eq!(out >> len, 0, "{isa:?}: lanes past the packet");
             }
         }
     }
