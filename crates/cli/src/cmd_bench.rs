@@ -62,7 +62,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let r = bench::run(&scene, &opts).map_err(anyhow::Error::msg)?;
     if a.json {
         let mut s = format!(
-            "{{\"scene\": {:?}, \"triangles\": {}, \"build_s\": {:.6}, \"bvh_bytes_per_tri\": {:.2}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}, \"render_s\": {:.6}, \"primary_single_mrays\": {:.3}, \"shadow_single_mrays\": {:.3}, \"threads\": {}",
+            "{{\"scene\": {:?}, \"triangles\": {}, \"build_s\": {:.6}, \"bvh_bytes_per_tri\": {:.2}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}, \"render_s\": {:.6}, \"primary_single_mrays\": {:.3}, \"shadow_single_mrays\": {:.3}, \"ao_single_mrays\": {:.3}, \"threads\": {}",
             path.display().to_string(),
             r.triangles,
             r.illum.build_s,
@@ -73,6 +73,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             r.render_s,
             r.primary_single_mrays,
             r.shadow_single_mrays,
+            r.ao_single_mrays,
             r.threads
         );
         for (name, b) in [("obvhs", r.obvhs), ("embree", r.embree)] {
@@ -131,6 +132,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "shadow, 1 ray", r.shadow_single_mrays
     );
     row("AO Mrays/s", |t| t.ao_mrays);
+    println!("  {:<16} {:>10.3} (single rays; the row above: a point's rays together)", "AO, 1 ray", r.ao_single_mrays);
     println!(
         "  full render: {:.4} s ({}×{}, {} spp)",
         r.render_s, scene.render.width, scene.render.height, scene.render.samples

@@ -21,8 +21,9 @@ pub struct BenchRay {
     pub origin: Vec3,
     pub dir: Vec3,
     pub t_max: f32,
-    /// Shadow rays: the packet the frame loop casts it in (one pixel block's rays towards
-    /// one light); consecutive rays of a packet share it. 0 for other rays.
+    /// The packet the frame loop casts it in: for shadow rays one pixel block's rays towards
+    /// one light, for AO rays one point's rays (packets of up to `PACKET`); consecutive rays
+    /// of a packet share it. 0 for primary rays.
     pub packet: u32,
 }
 
@@ -51,8 +52,8 @@ impl Default for BenchOptions {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Throughput {
     pub build_s: f64,
-    /// illum: primary and shadow rays in packets of up to [`crate::accel::PACKET`] rays, as
-    /// the frame loop casts them.
+    /// illum: every kind of ray in packets of up to [`crate::accel::PACKET`] rays, as the
+    /// frame loop casts them.
     pub primary_mrays: f64,
     pub shadow_mrays: f64,
     pub ao_mrays: f64,
@@ -72,6 +73,8 @@ pub struct BenchReport {
     pub primary_single_mrays: f64,
     /// illum's shadow rays one at a time (`World::occluded`), for comparison with packets.
     pub shadow_single_mrays: f64,
+    /// illum's AO rays one at a time.
+    pub ao_single_mrays: f64,
     pub threads: usize,
     pub rays: (usize, usize, usize),
     pub split: Option<Split>,
@@ -165,9 +168,10 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
         for (j, h) in hits.iter().enumerate() {
             let Some((hit, ng, n)) = h else { continue };
             let mut rng = Rng::new(scene.render.seed, (b * crate::accel::PACKET + j) as u64, 0);
+            packet += 1;
             for _ in 0..ao_rays {
                 let d = cosine_hemisphere(*n, rng.next_2d());
-                ao.push(BenchRay { origin: world.offset(hit.p, *ng, d), dir: d, t_max: ao_dist, packet: 0 });
+                ao.push(BenchRay { origin: world.offset(hit.p, *ng, d), dir: d, t_max: ao_dist, packet });
             }
         }
     }
@@ -256,31 +260,34 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                 })
                 .sum::<usize>()
         };
-        // The shadow rays in their packets (runs of one `packet` id), as the frame casts them;
-        // chunks for the threads start at packet boundaries, so no packet is cut.
-        let shadow_chunks: Vec<&[BenchRay]> = {
+        // Shadow and AO rays in their packets (runs of one `packet` id, at most PACKET rays),
+        // as the frame casts them; chunks for the threads start at packet boundaries.
+        let chunks = |rays: &[BenchRay]| -> Vec<std::ops::Range<usize>> {
             let mut v = Vec::new();
             let mut start = 0;
-            for i in 1..=shadow.len() {
-                if i == shadow.len() || (i - start >= CHUNK && shadow[i].packet != shadow[i - 1].packet) {
-                    v.push(&shadow[start..i]);
+            for i in 1..=rays.len() {
+                if i == rays.len() || (i - start >= CHUNK && rays[i].packet != rays[i - 1].packet) {
+                    v.push(start..i);
                     start = i;
                 }
             }
             v
         };
-        let any_packets = |chunks: &[&[BenchRay]]| {
+        let (shadow_chunks, ao_chunks) = (chunks(&shadow), chunks(&ao));
+        let any_packets = |rays: &[BenchRay], chunks: &[std::ops::Range<usize>]| {
             chunks
                 .par_iter()
                 .map(|c| {
                     let mut hits = 0;
-                    for p in c.chunk_by(|a, b| a.packet == b.packet) {
-                        let mut packet = crate::accel::RayPacket::default();
-                        for (i, r) in p.iter().enumerate() {
-                            packet.set(i, r.origin, r.dir, 0.0, r.t_max);
+                    for run in rays[c.clone()].chunk_by(|a, b| a.packet == b.packet) {
+                        for p in run.chunks(crate::accel::PACKET) {
+                            let mut packet = crate::accel::RayPacket::default();
+                            for (i, r) in p.iter().enumerate() {
+                                packet.set(i, r.origin, r.dir, 0.0, r.t_max);
+                            }
+                            packet.len = p.len();
+                            hits += world.occluded_packet(&packet).count_ones() as usize;
                         }
-                        packet.len = p.len();
-                        hits += world.occluded_packet(&packet).count_ones() as usize;
                     }
                     hits
                 })
@@ -288,11 +295,12 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
         };
         let primary_single_mrays = mrays(primary.len(), time(runs, || closest(&primary)));
         let shadow_single_mrays = mrays(shadow.len(), time(runs, || any(&shadow)));
+        let ao_single_mrays = mrays(ao.len(), time(runs, || any(&ao)));
         let illum = Throughput {
             build_s,
             primary_mrays: mrays(primary.len(), time(runs, || closest_packets(&primary))),
-            shadow_mrays: mrays(shadow.len(), time(runs, || any_packets(&shadow_chunks))),
-            ao_mrays: mrays(ao.len(), time(runs, || any(&ao))),
+            shadow_mrays: mrays(shadow.len(), time(runs, || any_packets(&shadow, &shadow_chunks))),
+            ao_mrays: mrays(ao.len(), time(runs, || any_packets(&ao, &ao_chunks))),
         };
 
         let split = opts.split.then(|| {
@@ -390,6 +398,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             render_s,
             primary_single_mrays,
             shadow_single_mrays,
+            ao_single_mrays,
             threads,
             rays: (primary.len(), shadow.len(), ao.len()),
             split,

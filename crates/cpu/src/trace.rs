@@ -164,6 +164,9 @@ impl<'a> Tracer<'a> {
         let dist = self.scene.ambient.occlusion_distance;
         let key = rng.next_u32();
         let mut open = 0u32;
+        // The rays in packets of up to PACKET from the one point ([`World::occluded_packet`]
+        // groups them by octant); the draws from `rng` come in sample order as ever.
+        let mut packet = RayPacket::default();
         for s in 0..k {
             let u = stratified_2d(s, k, key, rng);
             let mut d = cosine_hemisphere(n, u);
@@ -172,10 +175,12 @@ impl<'a> Tracer<'a> {
                 // blocked by the surface itself.
                 d = d - 2.0 * d.dot(ng) * ng;
             }
-            *rays += 1;
-            let o = self.world.offset(p, ng, d);
-            if !self.world.occluded(o, d, 0.0, dist) {
-                open += 1;
+            packet.set(packet.len, self.world.offset(p, ng, d), d, 0.0, dist);
+            packet.len += 1;
+            if packet.len == crate::accel::PACKET || s + 1 == k {
+                *rays += packet.len as u64;
+                open += packet.len as u32 - self.world.occluded_packet(&packet).count_ones();
+                packet.len = 0;
             }
         }
         open as f32 / k as f32

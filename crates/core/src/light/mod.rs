@@ -73,8 +73,9 @@ pub struct PreparedLight<'a> {
 }
 
 impl PreparedLight<'_> {
-    /// [`Light::sample`].
-    #[inline]
+    /// [`Light::sample`]. Always inlined: engines call it per light per shading point, and
+    /// a call returns the sample through memory.
+    #[inline(always)]
     pub fn sample(&self, x: Vec3) -> Option<LightSample> {
         let s = self.sample_unlimited(x)?;
         match self.light.range {
@@ -86,7 +87,7 @@ impl PreparedLight<'_> {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn sample_unlimited(&self, x: Vec3) -> Option<LightSample> {
         match (&self.light.kind, &self.cone) {
             (LightKind::Point { position, power }, _) => point::sample(*position, *power, x),

@@ -201,6 +201,19 @@ impl RayLanes {
         t_max: [f32::NEG_INFINITY; PACKET],
     };
 
+    /// The least `t_min` and greatest `t_max` of the lanes in `mask`.
+    #[inline(always)]
+    fn t_bounds(&self, mask: u32) -> (f32, f32) {
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        let mut m = mask;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            (lo, hi) = (lo.min(self.t_min[i]), hi.max(self.t_max[i]));
+        }
+        (lo, hi)
+    }
+
     /// Lane `i`: the ray of `tr` on `[t_min, t_max]`.
     #[inline(always)]
     fn set(&mut self, i: usize, tr: &TravRay, t_min: f32, t_max: f32) {
@@ -264,6 +277,31 @@ impl RayLanes {
             }
         }
         mask
+    }
+}
+
+impl OccPacket {
+    /// The bundle bound of the rays in `valid`, which share the direction signs `sign` (bit
+    /// a: axis a negative) and need no NaN guard, and their interval bounds.
+    #[inline(always)]
+    fn set_bundle(&mut self, sign: u32) {
+        let l = &self.lanes;
+        let (mut near_lo, mut near_hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        let (mut far_lo, mut far_hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        let (mut inv_lo, mut inv_hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        let mut m = self.valid;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            for a in 0..3 {
+                (near_lo[a], near_hi[a]) = (near_lo[a].min(l.org_near[a][i]), near_hi[a].max(l.org_near[a][i]));
+                (far_lo[a], far_hi[a]) = (far_lo[a].min(l.org_far[a][i]), far_hi[a].max(l.org_far[a][i]));
+                (inv_lo[a], inv_hi[a]) = (inv_lo[a].min(l.inv[a][i]), inv_hi[a].max(l.inv[a][i]));
+            }
+        }
+        let near = [sign as usize & 1, (sign as usize >> 1) & 1, (sign as usize >> 2) & 1];
+        self.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near });
+        (self.t_min_lo, self.t_max_hi) = self.lanes.t_bounds(self.valid);
     }
 }
 
@@ -550,11 +588,14 @@ impl Bvh {
             t_max_hi: f32::NEG_INFINITY,
         };
         let mut guard = false;
-        // The bundle's bounds, kept in registers (see `intersect_packet_isa`).
+        // Rays by their direction signs (bit i of `by_sign[s]`: ray i has signs s).
+        let mut by_sign = [0u32; 8];
+        // The bundle's bounds over all rays, kept in registers (see `intersect_packet_isa`),
+        // for the common packet whose rays all share signs.
         let (mut near_lo, mut near_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
         let (mut far_lo, mut far_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
         let (mut inv_lo, mut inv_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
-        let (mut sign_and, mut sign_or) = (7u32, 0u32);
+        let (mut t_lo, mut t_hi) = (f32::INFINITY, f32::NEG_INFINITY);
         let mut m = enter;
         while m != 0 {
             let i = m.trailing_zeros() as usize;
@@ -565,17 +606,15 @@ impl Bvh {
             let pad = self.pad(o);
             let tr = TravRay::with_inv(o, d, inv, pad);
             guard |= tr.needs_nan_guard;
+            by_sign[tr.signs as usize & 7] |= 1 << i;
             // The shifted origins exactly as `TravRay::with_inv` forms them.
             let s = Vec3A::splat(pad).copysign(d);
             let (on, of) = (o + s, o - s);
             (near_lo, near_hi) = (near_lo.min(on), near_hi.max(on));
             (far_lo, far_hi) = (far_lo.min(of), far_hi.max(of));
             (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
-            (sign_and, sign_or) = (sign_and & tr.signs, sign_or | tr.signs);
-            let (lo, hi) = (rays.t_min[i], rays.t_max[i]);
-            p.lanes.set(i, &tr, lo, hi);
-            p.t_min_lo = p.t_min_lo.min(lo);
-            p.t_max_hi = p.t_max_hi.max(hi);
+            (t_lo, t_hi) = (t_lo.min(rays.t_min[i]), t_hi.max(rays.t_max[i]));
+            p.lanes.set(i, &tr, rays.t_min[i], rays.t_max[i]);
             p.valid |= 1 << i;
             p.rs[i].write(rs);
             p.tr[i].write(tr);
@@ -583,26 +622,52 @@ impl Bvh {
         if p.valid == 0 {
             return 0;
         }
-        if sign_and == sign_or && !guard && p.valid.count_ones() >= IA_MIN_RAYS {
-            let near = [sign_or as usize & 1, (sign_or as usize >> 1) & 1, (sign_or as usize >> 2) & 1];
-            p.ia = Some(IaBundle {
-                near_lo: near_lo.to_array(),
-                near_hi: near_hi.to_array(),
-                far_lo: far_lo.to_array(),
-                far_hi: far_hi.to_array(),
-                inv_lo: inv_lo.to_array(),
-                inv_hi: inv_hi.to_array(),
-                near,
-            });
+        // Each group of rays that share direction signs goes down the tree as one packet with
+        // its bundle bound (shadow rays towards one light are one group; ambient-occlusion
+        // rays of one point fall into the octants of their hemisphere); rays of groups too
+        // small for the bound, and every ray where some needs the NaN guard, go together
+        // with per-ray tests.
+        let all = p.valid;
+        if let Some(sign) = by_sign.iter().position(|&g| g == all).filter(|_| !guard && all.count_ones() >= IA_MIN_RAYS)
+        {
+            let near = [sign & 1, (sign >> 1) & 1, (sign >> 2) & 1];
+            let (near_lo, near_hi, far_lo, far_hi) = (near_lo.into(), near_hi.into(), far_lo.into(), far_hi.into());
+            let (inv_lo, inv_hi) = (inv_lo.into(), inv_hi.into());
+            p.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near });
+            (p.t_min_lo, p.t_max_hi) = (t_lo, t_hi);
+            return self.occ_dispatch(isa, guard, &p);
         }
+        let (mut rest, mut hit) = (0u32, 0u32);
+        for (sign, &group) in by_sign.iter().enumerate() {
+            if group.count_ones() < IA_MIN_RAYS || guard {
+                rest |= group;
+                continue;
+            }
+            p.valid = group;
+            p.set_bundle(sign as u32);
+            hit |= self.occ_dispatch(isa, guard, &p);
+        }
+        if rest != 0 {
+            p.valid = rest;
+            p.ia = None;
+            let (lo, hi) = p.lanes.t_bounds(rest);
+            (p.t_min_lo, p.t_max_hi) = (lo, hi);
+            hit |= self.occ_dispatch(isa, guard, &p);
+        }
+        hit & all
+    }
+
+    /// [`Bvh::occluded_packet_isa`]'s traversal on the instruction set `isa`.
+    #[inline(always)]
+    fn occ_dispatch(&self, isa: Isa, guard: bool, p: &OccPacket) -> u32 {
         match (isa, guard) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
-            (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe { self.occ_packet_avx2::<false>(&p) },
+            (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe { self.occ_packet_avx2::<false>(p) },
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe { self.occ_packet_avx2::<true>(&p) },
-            (_, false) => self.occ_packet_baseline::<false>(&p),
-            (_, true) => self.occ_packet_baseline::<true>(&p),
+            (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe { self.occ_packet_avx2::<true>(p) },
+            (_, false) => self.occ_packet_baseline::<false>(p),
+            (_, true) => self.occ_packet_baseline::<true>(p),
         }
     }
 
@@ -1813,8 +1878,16 @@ mod tests {
         for i in (0..len).filter(|&i| i != lane) {
             let j = (i as f32 - 7.5) * spread / 8.0;
             let o = ray.origin + Vec3::new(j, 0.7 * j, -0.4 * j) * scale;
-            // Towards one point (a point light) or parallel (a directional light).
+            // Towards one point (a point light) or parallel (a directional light), or (AO) from
+            // the one origin in directions spread over the hemisphere around the ray's, of
+            // every sign combination there.
             let d = if h & (1 << 22) != 0 { target - o } else { ray.dir };
+            if h & (1 << 23) != 0 {
+                let k = (i as f32 + 0.5) * 0.39;
+                let d = ray.dir + Vec3::new(k.cos(), (2.3 * k).sin(), (1.7 * k).cos()) * (0.9 * scale);
+                rays[i] = Ray::new(ray.origin, d);
+                continue;
+            }
             rays[i] = Ray::new(o, if i == 11 { -d } else { d });
             if i % 5 == 0 {
                 hi[i] = t_max * 0.5;
