@@ -2,10 +2,10 @@
 //! analytic shapes (spheres, quads, planes) tested exactly; and the area lights (emitters):
 //! every sphere, quad or mesh whose material has emission > 0.
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 use illum_core::scene::{Scene, Shape};
 
-use crate::accel::{Bvh, Ray, RayPacket, TriHit};
+use crate::accel::{Bvh, Ray, RayPacket, TriHit, PACKET};
 
 /// `Hit::light` of a surface that is not an area light.
 pub const NO_LIGHT: u32 = u32::MAX;
@@ -208,17 +208,18 @@ impl World {
     /// rays of a pixel block), traced through the BVH together; `out[i]` is exactly what
     /// `intersect(origin, dirs[i], t_min, t_max)` returns.
     pub fn intersect_packet(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, out: &mut [Option<Hit>]) {
-        const P: usize = crate::accel::PACKET;
-        assert!(dirs.len() <= P && out.len() == dirs.len(), "World::intersect_packet");
-        let n = dirs.len();
-        let mut rays = [Ray { origin, dir: Vec3::Z }; P];
-        let mut t_hi = [t_max; P];
-        for i in 0..n {
-            rays[i].dir = dirs[i];
-            (t_hi[i], out[i]) = self.intersect_analytic(origin, dirs[i], t_min, t_max);
+        assert!(dirs.len() <= PACKET && out.len() == dirs.len(), "World::intersect_packet");
+        let mut rays = RayPacket::default();
+        for (i, d) in dirs.iter().enumerate() {
+            rays.set(i, origin, *d, t_min, t_max);
         }
-        let mut tri = [None; P];
-        self.bvh.intersect_packet(&rays[..n], &[t_min; P][..n], &t_hi[..n], &mut tri[..n]);
+        rays.len = dirs.len();
+        out.fill(None);
+        let mut t_hi = [t_max; PACKET];
+        self.intersect_analytic_packet(&rays, &mut t_hi, out);
+        rays.t_max = t_hi;
+        let mut tri = [None; PACKET];
+        self.bvh.intersect_rays(&rays, &mut tri);
         for (o, h) in out.iter_mut().zip(&tri) {
             if let Some(h) = h {
                 *o = Some(self.triangle_hit(h));
@@ -232,11 +233,20 @@ impl World {
     /// ([`Bvh::occluded_packet`]).
     pub fn occluded_packet(&self, rays: &RayPacket) -> u32 {
         let mut blocked = 0u32;
-        for i in 0..rays.len {
-            let hit = self.occluded_analytic(rays.origin(i), rays.dir(i), rays.t_min[i], rays.t_max[i]);
-            blocked |= u32::from(hit) << i;
+        if !(self.spheres.is_empty() && self.planes.is_empty()) {
+            for i in 0..rays.len {
+                let (o, d, lo, hi) = (rays.origin(i), rays.dir(i), rays.t_min[i], rays.t_max[i]);
+                let hit = self.sphere_blocks(o, d, lo, hi) || self.plane_blocks(o, d, lo, hi);
+                blocked |= u32::from(hit) << i;
+            }
+        }
+        for q in &self.quads {
+            for g in 0..rays.len.div_ceil(4) {
+                blocked |= quad_lanes(q, rays, g, &rays.t_max).0 << (4 * g);
+            }
         }
         let all = (1u32 << rays.len) - 1;
+        blocked &= all;
         if blocked == all {
             return blocked;
         }
@@ -248,32 +258,70 @@ impl World {
     fn intersect_analytic(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> (f32, Option<Hit>) {
         let mut best_t = t_max;
         let mut hit: Option<Hit> = None;
-        for s in &self.spheres {
-            if let Some(t) = intersect_sphere(s.center, s.radius, origin, dir, t_min, best_t) {
-                best_t = t;
-                let p = origin + dir * t;
-                let n = ((p - s.center) / s.radius).normalize() * s.sign;
-                hit = Some(Hit { t, p, ng: n, ns: n, material: s.material, light: s.light });
-            }
-        }
+        self.closest_sphere(origin, dir, t_min, &mut best_t, &mut hit);
         for q in &self.quads {
             if let Some((t, p)) = intersect_quad(q, origin, dir, t_min, best_t) {
                 best_t = t;
-                hit = Some(Hit { t, p, ng: q.normal, ns: q.normal, material: q.material, light: q.light });
+                hit = Some(q.hit(t, p));
             }
         }
+        self.closest_plane(origin, dir, t_min, &mut best_t, &mut hit);
+        (best_t, hit)
+    }
+
+    /// The analytic shapes for the rays of a packet, as [`World::intersect_analytic`] ray by
+    /// ray: `t_hi[i]` and `out[i]` for lane `i` (quads four rays at a time, [`quad_lanes`]).
+    #[inline(always)]
+    fn intersect_analytic_packet(&self, p: &RayPacket, t_hi: &mut [f32; PACKET], out: &mut [Option<Hit>]) {
+        if !self.spheres.is_empty() {
+            for i in 0..p.len {
+                self.closest_sphere(p.origin(i), p.dir(i), p.t_min[i], &mut t_hi[i], &mut out[i]);
+            }
+        }
+        for q in &self.quads {
+            for g in 0..p.len.div_ceil(4) {
+                let (mut m, t, pt) = quad_lanes(q, p, g, t_hi);
+                while m != 0 {
+                    let k = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let i = 4 * g + k;
+                    t_hi[i] = t[k];
+                    out[i] = Some(q.hit(t[k], Vec3::new(pt[0][k], pt[1][k], pt[2][k])));
+                }
+            }
+        }
+        if !self.planes.is_empty() {
+            for i in 0..p.len {
+                self.closest_plane(p.origin(i), p.dir(i), p.t_min[i], &mut t_hi[i], &mut out[i]);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn closest_sphere(&self, origin: Vec3, dir: Vec3, t_min: f32, best_t: &mut f32, hit: &mut Option<Hit>) {
+        for s in &self.spheres {
+            if let Some(t) = intersect_sphere(s.center, s.radius, origin, dir, t_min, *best_t) {
+                *best_t = t;
+                let p = origin + dir * t;
+                let n = ((p - s.center) / s.radius).normalize() * s.sign;
+                *hit = Some(Hit { t, p, ng: n, ns: n, material: s.material, light: s.light });
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn closest_plane(&self, origin: Vec3, dir: Vec3, t_min: f32, best_t: &mut f32, hit: &mut Option<Hit>) {
         for pl in &self.planes {
             let denom = dir.dot(pl.normal);
             if denom != 0.0 {
                 let t = (pl.point - origin).dot(pl.normal) / denom;
-                if t > t_min && t < best_t {
-                    best_t = t;
+                if t > t_min && t < *best_t {
+                    *best_t = t;
                     let p = origin + dir * t;
-                    hit = Some(Hit { t, p, ng: pl.normal, ns: pl.normal, material: pl.material, light: NO_LIGHT });
+                    *hit = Some(Hit { t, p, ng: pl.normal, ns: pl.normal, material: pl.material, light: NO_LIGHT });
                 }
             }
         }
-        (best_t, hit)
     }
 
     /// The surface record of a BVH hit.
@@ -306,26 +354,25 @@ impl World {
     /// Whether an analytic shape (sphere, quad, plane) is hit with `t_min < t < t_max`.
     #[inline(always)]
     fn occluded_analytic(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
-        for s in &self.spheres {
-            if intersect_sphere(s.center, s.radius, origin, dir, t_min, t_max).is_some() {
-                return true;
-            }
-        }
-        for q in &self.quads {
-            if intersect_quad(q, origin, dir, t_min, t_max).is_some() {
-                return true;
-            }
-        }
-        for pl in &self.planes {
+        self.sphere_blocks(origin, dir, t_min, t_max)
+            || self.quads.iter().any(|q| intersect_quad(q, origin, dir, t_min, t_max).is_some())
+            || self.plane_blocks(origin, dir, t_min, t_max)
+    }
+
+    #[inline(always)]
+    fn sphere_blocks(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
+        self.spheres.iter().any(|s| intersect_sphere(s.center, s.radius, origin, dir, t_min, t_max).is_some())
+    }
+
+    #[inline(always)]
+    fn plane_blocks(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
+        self.planes.iter().any(|pl| {
             let denom = dir.dot(pl.normal);
-            if denom != 0.0 {
+            denom != 0.0 && {
                 let t = (pl.point - origin).dot(pl.normal) / denom;
-                if t > t_min && t < t_max {
-                    return true;
-                }
+                t > t_min && t < t_max
             }
-        }
-        false
+        })
     }
 }
 
@@ -520,6 +567,42 @@ fn intersect_sphere(c: Vec3, r: f32, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -
         Some(t1)
     } else {
         None
+    }
+}
+
+/// [`intersect_quad`] for the rays in lanes `4g..4g + 4` of a packet, each on
+/// `(t_min, t_hi[i])`: the lanes hit (bit k: lane 4g + k), their `t` and hit points
+/// (`[axis][k]`), by exactly `intersect_quad`'s operations lane by lane (glam's dot and cross
+/// written out in its order), so the same answers.
+#[inline(always)]
+fn quad_lanes(q: &Quad, p: &RayPacket, g: usize, t_hi: &[f32; PACKET]) -> (u32, [f32; 4], [[f32; 4]; 3]) {
+    let r = 4 * g..4 * g + 4;
+    let lane = |v: &[f32; PACKET]| Vec4::from_slice(&v[r.clone()]);
+    let (o, d) = (p.org.each_ref().map(lane), p.dir.each_ref().map(lane));
+    let sp = |v: Vec3| [Vec4::splat(v.x), Vec4::splat(v.y), Vec4::splat(v.z)];
+    let dot = |a: [Vec4; 3], b: [Vec4; 3]| (a[0] * b[0]) + (a[1] * b[1]) + (a[2] * b[2]);
+    let cross =
+        |a: [Vec4; 3], b: [Vec4; 3]| [a[1] * b[2] - b[1] * a[2], a[2] * b[0] - b[2] * a[0], a[0] * b[1] - b[0] * a[1]];
+    let (n, corner) = (sp(q.n_scaled), sp(q.corner));
+    let denom = dot(d, n);
+    let to_corner = [corner[0] - o[0], corner[1] - o[1], corner[2] - o[2]];
+    let t = dot(to_corner, n) / denom;
+    let in_range = t.cmpgt(lane(&p.t_min)) & t.cmplt(lane(t_hi));
+    let pt = [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
+    let w = [pt[0] - corner[0], pt[1] - corner[1], pt[2] - corner[2]];
+    let s = dot(cross(w, sp(q.edge2)), n);
+    let u = dot(cross(sp(q.edge1), w), n);
+    let unit = |x: Vec4| Vec4::ZERO.cmple(x) & x.cmple(Vec4::ONE);
+    let hit = denom.cmpne(Vec4::ZERO) & in_range & unit(s) & unit(u);
+    let valid = if p.len >= 4 * g + 4 { 0xF } else { (1u32 << (p.len - 4 * g)) - 1 };
+    (hit.bitmask() & valid, t.to_array(), pt.map(|v| v.to_array()))
+}
+
+impl Quad {
+    /// The surface record of a hit at `t`, point `p`.
+    #[inline(always)]
+    fn hit(&self, t: f32, p: Vec3) -> Hit {
+        Hit { t, p, ng: self.normal, ns: self.normal, material: self.material, light: self.light }
     }
 }
 

@@ -8,7 +8,7 @@ mod common;
 
 use glam::Vec3;
 use illum_core::light::{Falloff, Light, LightKind};
-use illum_core::scene::Scene;
+use illum_core::scene::{Object, Scene, Shape};
 use illum_core::shading::Convention;
 use illum_cpu::render::{render_with, Integrator, RenderOptions};
 use illum_cpu::sampling::Rng;
@@ -62,6 +62,22 @@ fn mesh_scene(convention: Convention) -> Scene {
         color: Vec3::new(0.8, 0.9, 1.0),
         shadows: true,
         range: None,
+    });
+    // An analytic quad (a wall behind, half in view) and sphere beside the mesh: the packets
+    // test them four rays at a time.
+    s.objects.push(Object {
+        shape: Shape::Quad {
+            corner: Vec3::new(-2.5, -1.1, -1.5),
+            edge1: Vec3::new(3.0, 0.0, 0.0),
+            edge2: Vec3::new(0.0, 2.5, 0.0),
+        },
+        material: 0,
+        flip: false,
+    });
+    s.objects.push(Object {
+        shape: Shape::Sphere { center: Vec3::new(1.4, -0.6, 0.3), radius: 0.5 },
+        material: 0,
+        flip: false,
     });
     s.lights.push(Light {
         kind: LightKind::Point { position: Vec3::new(1.5, 2.5, 2.0), power: 200.0 },

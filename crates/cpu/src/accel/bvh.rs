@@ -468,12 +468,25 @@ impl Bvh {
     ) {
         let n = rays.len();
         assert!(n <= PACKET && t_min.len() == n && t_max.len() == n && out.len() == n, "Bvh::intersect_packet");
+        self.intersect_rays_isa(isa, &RayPacket::from_rays(rays, t_min, t_max), out)
+    }
+
+    /// [`Bvh::intersect_packet`] of the rays of a [`RayPacket`]: `out[i]` for lane `i`.
+    ///
+    /// # Panics
+    /// If `out` is shorter than the packet.
+    pub fn intersect_rays(&self, rays: &RayPacket, out: &mut [Option<TriHit>]) {
+        self.intersect_rays_isa(self.isa, rays, out)
+    }
+
+    fn intersect_rays_isa(&self, isa: Isa, rays: &RayPacket, out: &mut [Option<TriHit>]) {
+        let out = &mut out[..rays.len];
         out.fill(None);
         if self.tri_count == 0 {
             return;
         }
         // Only the rays that can hit anything (see `cull_packet`) are set up.
-        let enter = self.cull_packet(&RayPacket::from_rays(rays, t_min, t_max));
+        let enter = self.cull_packet(rays);
         if enter == 0 {
             return;
         }
@@ -495,9 +508,9 @@ impl Bvh {
         while m != 0 {
             let i = m.trailing_zeros() as usize;
             m &= m - 1;
-            let (lo, hi) = (t_min[i], t_max[i]);
+            let (lo, hi) = (rays.t_min[i], rays.t_max[i]);
             // Set up in place (see `dispatch` on why not through a returned pair).
-            let (o, d) = (Vec3A::from(rays[i].origin), Vec3A::from(rays[i].dir));
+            let (o, d) = (Vec3A::from(rays.origin(i)), Vec3A::from(rays.dir(i)));
             let inv = Vec3A::ONE / d;
             let Some(rs) = RaySpace::with_inv(o, d, inv) else { continue };
             let pad = self.pad(o);
