@@ -125,7 +125,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     };
     row("build (s)", |t| t.build_s);
     row("primary Mrays/s", |t| t.primary_mrays);
-    println!("  {:<16} {:>10.3} (single rays; the row above: packets of 16)", "primary, 1 ray", r.primary_single_mrays);
+    println!(
+        "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays together, up to {})",
+        "primary, 1 ray",
+        r.primary_single_mrays,
+        illum_cpu::accel::PACKET
+    );
     row("shadow Mrays/s", |t| t.shadow_mrays);
     println!(
         "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays to one light together)",

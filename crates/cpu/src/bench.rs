@@ -11,7 +11,7 @@ use illum_core::scene::{Scene, Shape};
 use rayon::prelude::*;
 
 use crate::accel::Bvh;
-use crate::render::{render, RenderOptions, BLOCK};
+use crate::render::{render, RenderOptions, BLOCK_H, BLOCK_W};
 use crate::sampling::{cosine_hemisphere, Rng};
 use crate::world::World;
 
@@ -120,12 +120,13 @@ pub(crate) fn time(runs: usize, mut f: impl FnMut() -> usize) -> f64 {
 pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>, Vec<BenchRay>, Vec<BenchRay>) {
     let (w, h) = (scene.render.width, scene.render.height);
     let frame = scene.camera.frame(w, h);
-    // In 4×4 pixel blocks, the order (and the packets) in which the frame loop casts them.
+    // In pixel blocks (BLOCK_W×BLOCK_H), the order (and the packets) in which the frame loop
+    // casts them.
     let mut primary = Vec::with_capacity((w * h) as usize);
-    for by in (0..h).step_by(BLOCK as usize) {
-        for bx in (0..w).step_by(BLOCK as usize) {
-            for y in by..(by + BLOCK).min(h) {
-                for x in bx..(bx + BLOCK).min(w) {
+    for by in (0..h).step_by(BLOCK_H as usize) {
+        for bx in (0..w).step_by(BLOCK_W as usize) {
+            for y in by..(by + BLOCK_H).min(h) {
+                for x in bx..(bx + BLOCK_W).min(w) {
                     primary.push(BenchRay {
                         origin: frame.origin,
                         dir: frame.direction(x as f32 + 0.5, y as f32 + 0.5),
@@ -293,6 +294,24 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                 })
                 .sum::<usize>()
         };
+        if std::env::var("ILLUM_RENDER_ONLY").is_ok() {
+            for _ in 0..30 {
+                let _ = render(scene, &world, &RenderOptions { threads, ..Default::default() });
+            }
+            std::process::exit(0);
+        }
+        if std::env::var("ILLUM_PRIMARY_ONLY").is_ok() {
+            for _ in 0..60 {
+                closest_packets(&primary);
+            }
+            std::process::exit(0);
+        }
+        if std::env::var("ILLUM_SHADOW_ONLY").is_ok() {
+            for _ in 0..40 {
+                any_packets(&shadow, &shadow_chunks);
+            }
+            std::process::exit(0);
+        }
         let primary_single_mrays = mrays(primary.len(), time(runs, || closest(&primary)));
         let shadow_single_mrays = mrays(shadow.len(), time(runs, || any(&shadow)));
         let ao_single_mrays = mrays(ao.len(), time(runs, || any(&ao)));

@@ -245,7 +245,7 @@ impl World {
                 blocked |= quad_lanes(q, rays, g, &rays.t_max).0 << (4 * g);
             }
         }
-        let all = (1u32 << rays.len) - 1;
+        let all = if rays.len == 0 { 0 } else { u32::MAX >> (32 - rays.len) };
         blocked &= all;
         if blocked == all {
             return blocked;

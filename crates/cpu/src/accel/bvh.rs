@@ -147,7 +147,7 @@ struct Entry {
 }
 
 /// Rays in a packet ([`Bvh::intersect_packet`]).
-pub const PACKET: usize = 16;
+pub const PACKET: usize = 32;
 
 /// Per-ray state of a packet; lanes outside `valid` are unused.
 struct Packet {
@@ -973,7 +973,7 @@ impl Bvh {
                 enter |= u32::from(self.hits_bounds(o, d, Vec3A::ONE / d, p.t_min[i], p.t_max[i])) << i;
             }
         }
-        enter & ((1u32 << n) - 1)
+        enter & if n == 0 { 0 } else { u32::MAX >> (32 - n) }
     }
 
     /// Box padding for rays from `o` (see [`PAD_ULPS`]).
@@ -1918,7 +1918,7 @@ mod tests {
                     let want = active >> i & 1 != 0 && bvh.occluded_isa(Isa::Baseline, &rays[i], lo[i], hi[i]);
                     assert_eq!(out >> i & 1 != 0, want, "{isa:?} any-hit packet lane {i}/{len}: {:?}", rays[i]);
                 }
-                assert_eq!(out >> len, 0, "{isa:?}: lanes past the packet");
+                assert_eq!(out.checked_shr(len as u32).unwrap_or(0), 0, "{isa:?}: lanes past the packet");
             }
         }
     }
