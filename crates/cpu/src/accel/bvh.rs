@@ -61,10 +61,16 @@ const SAH_DEPTH: u32 = 64;
 const STACK: usize = 128;
 /// Traversal stack entries: a visit pushes at most WIDTH - 1 siblings per level.
 const STACK8: usize = (WIDTH - 1) * STACK + WIDTH;
-/// SAH cost constants: relative cost of one node visit and one triangle
+/// SAH cost constants of [`Bvh::sah_cost`]: relative cost of one node visit and one triangle
 /// test (the standard 1:1 used for comparison with other builders).
 const C_TRAV: f32 = 1.0;
 const C_ISECT: f32 = 1.0;
+/// The builder's cost of testing a leaf block (four triangles) relative to a node visit
+/// (C_TRAV), when it decides whether to split: the block test runs per ray and is about twice
+/// a box test's instructions, while packets share node visits. Measured on bench-bunny
+/// against 1.0 (same process order, alternated): primary packets +10 %, shadow +7 %, Sponza
+/// +2-3 %, 4.0 no better, memory 57.3 → 60.7 bytes per triangle.
+const BUILD_C_BLOCK: f32 = 2.0;
 /// Box padding in units of `f32::EPSILON * distance`. The triangle test
 /// perturbs sheared vertex coordinates by up to ~3 eps * distance and the
 /// slab test rounds by up to ~3 eps (relative, i.e. ~3 eps * distance after
@@ -1729,7 +1735,7 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
         return (n > MAX_LEAF).then(|| median_split(refs, cb));
     }
     let area = bounds.half_area(s);
-    if n <= MAX_LEAF && blocks(n as u32) * C_ISECT * area <= C_TRAV * area + C_ISECT * cost {
+    if n <= MAX_LEAF && blocks(n as u32) * BUILD_C_BLOCK * area <= C_TRAV * area + BUILD_C_BLOCK * cost {
         return None;
     }
 
