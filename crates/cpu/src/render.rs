@@ -194,10 +194,10 @@ where
     for (&(tx, ty), px) in tiles.iter().zip(results) {
         let Some(px) = px else { continue };
         let (x0, y0) = (tx * TILE, ty * TILE);
-        let tw = TILE.min(w - x0);
-        for (k, v) in px.into_iter().enumerate() {
-            let (x, y) = (x0 + k as u32 % tw, y0 + k as u32 / tw);
-            pixels[(y * w + x) as usize] = v;
+        let tw = TILE.min(w - x0) as usize;
+        for (r, row) in px.chunks(tw).enumerate() {
+            let start = (y0 as usize + r) * w as usize + x0 as usize;
+            pixels[start..start + tw].copy_from_slice(row);
         }
     }
     if !complete {

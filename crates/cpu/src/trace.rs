@@ -281,9 +281,17 @@ impl<'a> Tracer<'a> {
 
     /// The last part of [`Tracer::shade`]: area lights and the mirror term (their rays draw
     /// from `rng` after the ambient term's).
+    #[inline(always)]
     fn shade_end(&self, pt: &mut Point, depth: u32, rng: &mut Rng, rays: &mut u64) {
+        let m: &Material = &self.scene.materials[pt.hit.material as usize];
+        if !self.world.emitters.is_empty() || (m.mirror != Vec3::ZERO && depth < self.scene.render.max_depth) {
+            self.area_and_mirror(pt, m, depth, rng, rays);
+        }
+    }
+
+    /// The area lights and the mirror term of [`Tracer::shade_end`].
+    fn area_and_mirror(&self, pt: &mut Point, m: &Material, depth: u32, rng: &mut Rng, rays: &mut u64) {
         let (hit, ng, n, v) = (pt.hit, pt.ng, pt.n, pt.v);
-        let m: &Material = &self.scene.materials[hit.material as usize];
         if !self.world.emitters.is_empty() {
             self.area_lights(m, hit, ng, n, v, rng, rays, &mut pt.out);
         }
