@@ -35,7 +35,7 @@
 use std::mem::MaybeUninit;
 
 use super::triangle::{self, Hit, RaySpace, TriVerts};
-use super::wide::{IaBundle, IaRay, Node8, TravRay, Tri4, WIDTH};
+use super::wide::{Candidates, IaBundle, IaRay, Node8, TravRay, Tri4, WIDTH};
 use super::{Ray, RayPacket, TriHit};
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
@@ -49,6 +49,8 @@ const BINS: usize = 16;
 /// 4 (a cap of 4 gave the same cost on the 1M sphere); 8 leaves room for
 /// clusters of overlapping triangles where splitting does not pay.
 const MAX_LEAF: usize = 8;
+// A leaf is at most two blocks (`Bvh::leaf` tests two in one 8-lane pass).
+const _: () = assert!(MAX_LEAF <= 8);
 /// Subtrees smaller than this are built serially: below a few thousand
 /// triangles the `rayon::join` overhead outweighs the work.
 const PAR_MIN: usize = 4096;
@@ -1088,7 +1090,7 @@ impl Bvh {
                     m &= m - 1;
                     // SAFETY: every ray in `valid` has its `rs` written.
                     let rs = unsafe { p.rs[i].assume_init_ref() };
-                    self.leaf::<false>(e, rs, p.lanes.t_min[i], &mut p.lanes.t_max[i], &mut best[i]);
+                    self.leaf::<false, AVX2>(e, rs, p.lanes.t_min[i], &mut p.lanes.t_max[i], &mut best[i]);
                 }
             }
             if sp == 0 {
@@ -1187,7 +1189,7 @@ impl Bvh {
                     let (mut t_hi, mut best) = (p.lanes.t_max[i], None);
                     // SAFETY: every ray in `valid` has its `rs` written.
                     let rs = unsafe { p.rs[i].assume_init_ref() };
-                    if self.leaf::<true>(e, rs, p.lanes.t_min[i], &mut t_hi, &mut best) {
+                    if self.leaf::<true, AVX2>(e, rs, p.lanes.t_min[i], &mut t_hi, &mut best) {
                         done |= 1 << i;
                     }
                 }
@@ -1274,36 +1276,8 @@ impl Bvh {
                     cur = unsafe { stack[sp].assume_init() };
                     continue;
                 }
-            } else {
-                let first = cur.a() as usize;
-                let n = cur.n() as usize;
-                for b in 0..n.div_ceil(4) {
-                    let blk = &self.blocks[first + b];
-                    let valid = if n - 4 * b >= 4 { 0xF } else { (1u32 << (n - 4 * b)) - 1 };
-                    let c = blk.candidates(rs, valid, t_min, t_hi);
-                    let mut m = c.fast | c.slow;
-                    while m != 0 {
-                        let k = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let slot = ((first + b) * 4 + k) as u32;
-                        // As in `leaf`: the least (t, slot) wins, ties included.
-                        let tie_ok = !ANY && best.is_some_and(|(s, _)| slot < s);
-                        let h = if c.fast & (1 << k) != 0 {
-                            let t = c.t[k];
-                            (t < t_hi || (t == t_hi && tie_ok)).then_some(Hit { t, u: c.u[k], v: c.v[k] })
-                        } else {
-                            let hi = if best.is_some() { t_hi.next_up() } else { t_hi };
-                            triangle::intersect(rs, &blk.lane(k), t_min, hi).filter(|h| h.t < t_hi || tie_ok)
-                        };
-                        if let Some(h) = h {
-                            if ANY {
-                                return Some((slot, h));
-                            }
-                            t_hi = h.t;
-                            best = Some((slot, h));
-                        }
-                    }
-                }
+            } else if self.leaf::<ANY, AVX2>(cur, rs, t_min, &mut t_hi, &mut best) && ANY {
+                return best;
             }
             // Pop the next child that can still hold a closer hit.
             loop {
@@ -1321,11 +1295,12 @@ impl Bvh {
         }
     }
     /// Tests the leaf `e` (a [`Tri4`] run) and records a better hit in `best` / `t_hi`;
-    /// returns whether it found one. The best hit is the least `(t, slot)`: on an exact tie
-    /// in `t` the lower leaf-order slot wins, so the result does not depend on the order in
-    /// which nodes are visited (ISA, packet or single ray, thread).
+    /// returns whether it found one (any hit: the first found, and the caller stops). The best
+    /// hit is the least `(t, slot)`: on an exact tie in `t` the lower leaf-order slot wins, so
+    /// the result does not depend on the order in which nodes are visited (ISA, packet or
+    /// single ray, thread). A two-block leaf is tested in one 8-lane pass where `AVX2`.
     #[inline(always)]
-    fn leaf<const ANY: bool>(
+    fn leaf<const ANY: bool, const AVX2: bool>(
         &self,
         e: Entry,
         rs: &RaySpace,
@@ -1334,47 +1309,79 @@ impl Bvh {
         best: &mut Option<(u32, Hit)>,
     ) -> bool {
         let (first, n) = (e.a() as usize, e.n() as usize);
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 && n > 4 {
+            // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`); a leaf of
+            // more than four triangles has two blocks (MAX_LEAF = 8).
+            let c = unsafe {
+                self.blocks[first].candidates8_avx2(&self.blocks[first + 1], rs, (1u32 << n) - 1, t_min, *t_hi)
+            };
+            return self.take::<ANY>(&c, first * 4, rs, t_min, t_hi, best);
+        }
         let mut found = false;
         for b in 0..n.div_ceil(4) {
             let blk = &self.blocks[first + b];
             let valid = if n - 4 * b >= 4 { 0xF } else { (1u32 << (n - 4 * b)) - 1 };
             let c = blk.candidates(rs, valid, t_min, *t_hi);
-            let mut m = c.fast | c.slow;
-            while m != 0 {
-                let k = m.trailing_zeros() as usize;
-                m &= m - 1;
-                let slot = ((first + b) * 4 + k) as u32;
+            if self.take::<ANY>(&c, (first + b) * 4, rs, t_min, t_hi, best) {
                 if ANY {
-                    // Any hit in (t_min, t_max) will do: fast lanes are hits unless they tie
-                    // with t_max itself.
-                    let h = if c.fast & (1 << k) != 0 {
-                        (c.t[k] < *t_hi).then_some(Hit { t: c.t[k], u: c.u[k], v: c.v[k] })
-                    } else {
-                        triangle::intersect(rs, &blk.lane(k), t_min, *t_hi)
-                    };
-                    if let Some(h) = h {
-                        *best = Some((slot, h));
-                        return true;
-                    }
-                    continue;
+                    return true;
                 }
-                // Whether a hit at t beats the best so far (see above).
-                let better = |t: f32, best: &Option<(u32, Hit)>| match best {
-                    None => t < *t_hi,
-                    Some((s, _)) => t < *t_hi || (t == *t_hi && slot < *s),
-                };
+                found = true;
+            }
+        }
+        found
+    }
+
+    /// The hits among a block test's candidate lanes (lane k is leaf-order slot `slot0 + k`),
+    /// in lane order, as [`Bvh::leaf`] describes.
+    #[inline(always)]
+    fn take<const ANY: bool>(
+        &self,
+        c: &Candidates,
+        slot0: usize,
+        rs: &RaySpace,
+        t_min: f32,
+        t_hi: &mut f32,
+        best: &mut Option<(u32, Hit)>,
+    ) -> bool {
+        let mut found = false;
+        let mut m = c.fast | c.slow;
+        while m != 0 {
+            let k = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let slot = slot0 + k;
+            let tri = || self.blocks[slot / 4].lane(slot % 4);
+            if ANY {
+                // Any hit in (t_min, t_max) will do: fast lanes are hits unless they tie
+                // with t_max itself.
                 let h = if c.fast & (1 << k) != 0 {
-                    Some(Hit { t: c.t[k], u: c.u[k], v: c.v[k] })
+                    (c.t[k] < *t_hi).then_some(Hit { t: c.t[k], u: c.u[k], v: c.v[k] })
                 } else {
-                    // Up to and including t_hi (ties), as the fast lanes.
-                    let hi = if best.is_some() { t_hi.next_up() } else { *t_hi };
-                    triangle::intersect(rs, &blk.lane(k), t_min, hi)
+                    triangle::intersect(rs, &tri(), t_min, *t_hi)
                 };
-                if let Some(h) = h.filter(|h| better(h.t, best)) {
-                    *t_hi = h.t;
-                    *best = Some((slot, h));
-                    found = true;
+                if let Some(h) = h {
+                    *best = Some((slot as u32, h));
+                    return true;
                 }
+                continue;
+            }
+            // Whether a hit at t beats the best so far (see above).
+            let better = |t: f32, best: &Option<(u32, Hit)>| match best {
+                None => t < *t_hi,
+                Some((s, _)) => t < *t_hi || (t == *t_hi && (slot as u32) < *s),
+            };
+            let h = if c.fast & (1 << k) != 0 {
+                Some(Hit { t: c.t[k], u: c.u[k], v: c.v[k] })
+            } else {
+                // Up to and including t_hi (ties), as the fast lanes.
+                let hi = if best.is_some() { t_hi.next_up() } else { *t_hi };
+                triangle::intersect(rs, &tri(), t_min, hi)
+            };
+            if let Some(h) = h.filter(|h| better(h.t, best)) {
+                *t_hi = h.t;
+                *best = Some((slot as u32, h));
+                found = true;
             }
         }
         found

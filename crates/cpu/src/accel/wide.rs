@@ -301,6 +301,15 @@ impl IaBundle {
     }
 }
 
+/// All bits set in every lane.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn all_ones() -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    _mm256_castsi256_ps(_mm256_set1_epi32(-1))
+}
+
 /// `max(acc, t)` lane-wise with SSE `maxps` semantics (`t > acc ? t : acc`) on every target,
 /// so that the portable build agrees with the x86 ones bit for bit.
 #[inline(always)]
@@ -318,9 +327,10 @@ fn min4(acc: Vec4, t: Vec4) -> Vec4 {
 pub(crate) struct Candidates {
     pub fast: u32,
     pub slow: u32,
-    pub t: [f32; 4],
-    pub u: [f32; 4],
-    pub v: [f32; 4],
+    /// Per lane (four, or eight for [`Tri4::candidates8_avx2`]).
+    pub t: [f32; 8],
+    pub u: [f32; 8],
+    pub v: [f32; 8],
 }
 
 impl Tri4 {
@@ -361,12 +371,81 @@ impl Tri4 {
         // that overflowed, goes to the f64 fallback.
         let slow = keep & (exact | (!in_range & !finite(t)));
         let bits = |m: BVec4A| m.bitmask() & valid;
-        Candidates {
-            fast: bits(fast),
-            slow: bits(slow),
-            t: t.to_array(),
-            u: (v * inv_det).to_array(),
-            v: (w * inv_det).to_array(),
+        let wide = |x: Vec4| {
+            let a = x.to_array();
+            [a[0], a[1], a[2], a[3], 0.0, 0.0, 0.0, 0.0]
+        };
+        Candidates { fast: bits(fast), slow: bits(slow), t: wide(t), u: wide(v * inv_det), v: wide(w * inv_det) }
+    }
+
+    /// [`Tri4::candidates`] of this block (lanes 0–3) and `next` (lanes 4–7) in one 8-lane
+    /// AVX2 pass, with exactly its operations lane by lane (the same `t, u, v` and masks);
+    /// `valid` has a bit per lane of the two.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub unsafe fn candidates8_avx2(&self, next: &Tri4, rs: &RaySpace, valid: u32, t_min: f32, t_hi: f32) -> Candidates {
+        use std::arch::x86_64::*;
+        let (kx, ky, kz) = (rs.kx as usize, rs.ky as usize, rs.kz as usize);
+        let both = |j: usize, a: usize| {
+            let lo = _mm_loadu_ps(self.v[j][a].as_ref().as_ptr());
+            let hi = _mm_loadu_ps(next.v[j][a].as_ref().as_ptr());
+            _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi)
+        };
+        let (ox, oy, oz) = (_mm256_set1_ps(rs.org[kx]), _mm256_set1_ps(rs.org[ky]), _mm256_set1_ps(rs.org[kz]));
+        let (sx, sy) = (_mm256_set1_ps(rs.sx), _mm256_set1_ps(rs.sy));
+        let sheared = |j: usize| {
+            let z = _mm256_sub_ps(both(j, kz), oz);
+            let x = _mm256_sub_ps(_mm256_sub_ps(both(j, kx), ox), _mm256_mul_ps(sx, z));
+            let y = _mm256_sub_ps(_mm256_sub_ps(both(j, ky), oy), _mm256_mul_ps(sy, z));
+            (x, y, z)
+        };
+        let (ax, ay, az) = sheared(0);
+        let (bx, by, bz) = sheared(1);
+        let (cx, cy, cz) = sheared(2);
+        let u = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
+        let v = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
+        let w = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
+        let zero = _mm256_setzero_ps();
+        let lt = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(a, zero);
+        let gt = |a: __m256| _mm256_cmp_ps::<_CMP_GT_OQ>(a, zero);
+        let eq = |a: __m256| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, zero);
+        let neg = _mm256_or_ps(_mm256_or_ps(lt(u), lt(v)), lt(w));
+        let pos = _mm256_or_ps(_mm256_or_ps(gt(u), gt(v)), gt(w));
+        let det = _mm256_add_ps(_mm256_add_ps(u, v), w);
+        let abs = |a: __m256| _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)));
+        let finite = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(abs(a), _mm256_set1_ps(f32::INFINITY));
+        let exact =
+            _mm256_or_ps(_mm256_or_ps(_mm256_or_ps(eq(u), eq(v)), eq(w)), _mm256_xor_ps(finite(det), all_ones()));
+        let inv_det = _mm256_div_ps(_mm256_set1_ps(1.0), det);
+        let num = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(u, az), _mm256_mul_ps(v, bz)), _mm256_mul_ps(w, cz));
+        let t = _mm256_mul_ps(_mm256_mul_ps(num, _mm256_set1_ps(rs.sz)), inv_det);
+        let in_range = _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_GT_OQ>(t, _mm256_set1_ps(t_min)),
+            _mm256_cmp_ps::<_CMP_LE_OQ>(t, _mm256_set1_ps(t_hi)),
+        );
+        // keep = !(neg & pos); fast = keep & !exact & in_range;
+        // slow = keep & (exact | (!in_range & !finite(t))).
+        let keep = _mm256_andnot_ps(_mm256_and_ps(neg, pos), all_ones());
+        let fast = _mm256_and_ps(_mm256_andnot_ps(exact, keep), in_range);
+        let slow =
+            _mm256_and_ps(keep, _mm256_or_ps(exact, _mm256_andnot_ps(_mm256_or_ps(in_range, finite(t)), all_ones())));
+        let mut c = Candidates {
+            fast: _mm256_movemask_ps(fast) as u32 & valid,
+            slow: _mm256_movemask_ps(slow) as u32 & valid,
+            t: [0.0; 8],
+            u: [0.0; 8],
+            v: [0.0; 8],
+        };
+        // SAFETY: each array holds eight f32; unaligned stores.
+        unsafe {
+            _mm256_storeu_ps(c.t.as_mut_ptr(), t);
+            _mm256_storeu_ps(c.u.as_mut_ptr(), _mm256_mul_ps(v, inv_det));
+            _mm256_storeu_ps(c.v.as_mut_ptr(), _mm256_mul_ps(w, inv_det));
         }
+        c
     }
 }
