@@ -35,7 +35,7 @@
 use std::mem::MaybeUninit;
 
 use super::triangle::{self, Hit, RaySpace, TriVerts};
-use super::wide::{Candidates, IaBundle, IaRay, Node8, TravRay, Tri4, WIDTH};
+use super::wide::{Candidates, IaBundle, Node8, TravRay, Tri4, WIDTH};
 use super::{Ray, RayPacket, TriHit};
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
@@ -157,33 +157,22 @@ struct Entry {
 /// Rays in a packet ([`Bvh::intersect_packet`]).
 pub const PACKET: usize = 32;
 
-/// Per-ray state of a packet; lanes outside `valid` are unused.
+/// Per-ray state of a packet ([`Bvh::intersect_packet`], [`Bvh::occluded_packet`]): each
+/// ray's own test constants, and the slab-test constants struct-of-arrays (one lane a ray) for
+/// testing one child box against all the packet's rays at once. Lanes outside `valid` are
+/// uninitialised in `rs`/`tr` and miss every box in the lanes (`t_min = +inf`,
+/// `t_max = -inf`).
 struct Packet {
     rs: [MaybeUninit<RaySpace>; PACKET],
     tr: [MaybeUninit<TravRay>; PACKET],
-    /// The rays' slab-test constants by lane; `lanes.t_max` is each ray's current `t_hi`
-    /// (its best hit so far).
-    lanes: RayLanes,
-    valid: u32,
-    /// The packet's interval bound, where its rays share origin and direction signs.
-    ia: Option<IaRay>,
-    /// Least `t_min` of its rays.
-    t_min_lo: f32,
-}
-
-/// Per-ray state of an any-hit packet ([`Bvh::occluded_packet`]): each ray's own test
-/// constants, and the slab-test constants struct-of-arrays (one lane a ray) for testing one
-/// child box against all the packet's rays at once. Lanes outside `valid` are uninitialised
-/// in `rs`/`tr` and miss every box in the lanes (`t_min = +inf`, `t_max = -inf`).
-struct OccPacket {
-    rs: [MaybeUninit<RaySpace>; PACKET],
-    tr: [MaybeUninit<TravRay>; PACKET],
+    /// The rays' slab-test constants by lane; for closest hits `lanes.t_max` is each ray's
+    /// current `t_hi` (its best hit so far).
     lanes: RayLanes,
     valid: u32,
     /// The bundle's interval bound, where its rays share direction signs (and with them
     /// which plane of each axis is near, so that the lanes can be tested together).
     ia: Option<IaBundle>,
-    /// Least `t_min` and greatest `t_max` of its rays.
+    /// Least `t_min` and greatest `t_max` of its rays (as set up; conservative for the bound).
     t_min_lo: f32,
     t_max_hi: f32,
 }
@@ -288,7 +277,18 @@ impl RayLanes {
     }
 }
 
-impl OccPacket {
+impl Packet {
+    /// No rays yet.
+    const EMPTY: Packet = Packet {
+        rs: [const { MaybeUninit::uninit() }; PACKET],
+        tr: [const { MaybeUninit::uninit() }; PACKET],
+        lanes: RayLanes::EMPTY,
+        valid: 0,
+        ia: None,
+        t_min_lo: f32::INFINITY,
+        t_max_hi: f32::NEG_INFINITY,
+    };
+
     /// The bundle bound of the rays in `valid`, which share the direction signs `sign` (bit
     /// a: axis a negative) and need no NaN guard, and their interval bounds.
     #[inline(always)]
@@ -313,7 +313,7 @@ impl OccPacket {
     }
 }
 
-/// Active rays from which an any-hit packet tests a node once for all of them
+/// Active rays from which a packet tests a node once for all of them
 /// ([`IaBundle::test8`], about three single-ray tests' work) rather than ray by ray.
 const IA_MIN_RAYS: u32 = 3;
 
@@ -498,61 +498,12 @@ impl Bvh {
         if enter == 0 {
             return;
         }
-        let mut p = Packet {
-            rs: [const { MaybeUninit::uninit() }; PACKET],
-            tr: [const { MaybeUninit::uninit() }; PACKET],
-            lanes: RayLanes::EMPTY,
-            valid: 0,
-            ia: None,
-            t_min_lo: f32::INFINITY,
-        };
-        let mut guard = false;
-        // The interval bound, while every ray so far shares origin, padding and signs (kept
-        // in registers: comparing against values just stored stalls on store forwarding).
-        let (mut inv_lo, mut inv_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
-        let mut first: Option<(Vec3A, Vec3A, f32, u32)> = None;
-        let mut ia_ok = true;
-        let mut m = enter;
-        while m != 0 {
-            let i = m.trailing_zeros() as usize;
-            m &= m - 1;
-            let (lo, hi) = (rays.t_min[i], rays.t_max[i]);
-            // Set up in place (see `dispatch` on why not through a returned pair).
-            let (o, d) = (Vec3A::from(rays.origin(i)), Vec3A::from(rays.dir(i)));
-            let inv = Vec3A::ONE / d;
-            let Some(rs) = RaySpace::with_inv(o, d, inv) else { continue };
-            let pad = self.pad(o);
-            let tr = TravRay::with_inv(o, d, inv, pad);
-            guard |= tr.needs_nan_guard;
-            p.lanes.set(i, &tr, lo, hi);
-            p.valid |= 1 << i;
-            p.t_min_lo = p.t_min_lo.min(lo);
-            match first {
-                None => first = Some((o, d, pad, tr.signs)),
-                Some((o0, _, pad0, s0)) => {
-                    ia_ok &= o.to_array().map(f32::to_bits) == o0.to_array().map(f32::to_bits);
-                    ia_ok &= pad.to_bits() == pad0.to_bits() && tr.signs == s0;
-                }
-            }
-            (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
-            p.rs[i].write(rs);
-            p.tr[i].write(tr);
-        }
-        // Same origin and padding: the packet's shifted origins are every ray's.
-        let ia = first.map(|(o, d, pad, _)| {
-            let t = TravRay::with_inv(o, d, Vec3A::ONE, pad);
-            IaRay {
-                org_near: t.org_near,
-                org_far: t.org_far,
-                inv_lo: inv_lo.to_array(),
-                inv_hi: inv_hi.to_array(),
-                near: t.near,
-            }
-        });
+        // Camera rays of a block share their origin and mostly their signs: one bundle.
+        let mut p = Packet::EMPTY;
+        let (guard, _) = self.set_up_packet(rays, enter, &mut p);
         if p.valid == 0 {
             return;
         }
-        p.ia = ia.filter(|_| ia_ok && !guard);
         // The NaN guard is a no-op on rays that don't need it, so one packet-wide choice
         // changes no result.
         let mut best = [None; PACKET];
@@ -599,20 +550,51 @@ impl Bvh {
         if enter == 0 {
             return 0;
         }
-        let mut p = OccPacket {
-            rs: [const { MaybeUninit::uninit() }; PACKET],
-            tr: [const { MaybeUninit::uninit() }; PACKET],
-            lanes: RayLanes::EMPTY,
-            valid: 0,
-            ia: None,
-            t_min_lo: f32::INFINITY,
-            t_max_hi: f32::NEG_INFINITY,
-        };
+        let mut p = Packet::EMPTY;
+        let (guard, by_sign) = self.set_up_packet(rays, enter, &mut p);
+        if p.valid == 0 {
+            return 0;
+        }
+        if p.ia.is_some() {
+            return self.occ_dispatch(isa, guard, &p);
+        }
+        // Rays of mixed direction signs: each group that shares signs goes down the tree as one
+        // packet with its bundle bound (ambient-occlusion rays of one point fall into the
+        // octants of their hemisphere); rays of groups too small for the bound, and every ray
+        // where some needs the NaN guard, go together with per-ray tests.
+        let all = p.valid;
+        let (mut rest, mut hit) = (0u32, 0u32);
+        for (sign, &group) in by_sign.iter().enumerate() {
+            if group.count_ones() < IA_MIN_RAYS || guard {
+                rest |= group;
+                continue;
+            }
+            p.valid = group;
+            p.set_bundle(sign as u32);
+            hit |= self.occ_dispatch(isa, guard, &p);
+        }
+        if rest != 0 {
+            p.valid = rest;
+            p.ia = None;
+            let (lo, hi) = p.lanes.t_bounds(rest);
+            (p.t_min_lo, p.t_max_hi) = (lo, hi);
+            hit |= self.occ_dispatch(isa, guard, &p);
+        }
+        hit & all
+    }
+
+    /// The per-ray state of the rays `enter` of a packet (those that can hit anything), with
+    /// the bundle bound where they all share direction signs and need no NaN guard; also
+    /// whether some needs the guard, and the rays by direction signs (bit i of `by_sign[s]`:
+    /// ray i has signs s). Written into `p` (an empty packet; set up in place, since a packet
+    /// is kilobytes), whose `valid` stays 0 where no ray can be set up.
+    #[inline(always)]
+    fn set_up_packet(&self, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
         let mut guard = false;
         // Rays by their direction signs (bit i of `by_sign[s]`: ray i has signs s).
         let mut by_sign = [0u32; 8];
-        // The bundle's bounds over all rays, kept in registers (see `intersect_packet_isa`),
-        // for the common packet whose rays all share signs.
+        // The bundle's bounds over all rays, for the common packet whose rays all share signs,
+        // kept in registers (comparing against values just stored stalls on store forwarding).
         let (mut near_lo, mut near_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
         let (mut far_lo, mut far_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
         let (mut inv_lo, mut inv_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
@@ -641,13 +623,8 @@ impl Bvh {
             p.tr[i].write(tr);
         }
         if p.valid == 0 {
-            return 0;
+            return (guard, by_sign);
         }
-        // Each group of rays that share direction signs goes down the tree as one packet with
-        // its bundle bound (shadow rays towards one light are one group; ambient-occlusion
-        // rays of one point fall into the octants of their hemisphere); rays of groups too
-        // small for the bound, and every ray where some needs the NaN guard, go together
-        // with per-ray tests.
         let all = p.valid;
         if let Some(sign) = by_sign.iter().position(|&g| g == all).filter(|_| !guard && all.count_ones() >= IA_MIN_RAYS)
         {
@@ -655,32 +632,72 @@ impl Bvh {
             let (near_lo, near_hi, far_lo, far_hi) = (near_lo.into(), near_hi.into(), far_lo.into(), far_hi.into());
             let (inv_lo, inv_hi) = (inv_lo.into(), inv_hi.into());
             p.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near });
-            (p.t_min_lo, p.t_max_hi) = (t_lo, t_hi);
-            return self.occ_dispatch(isa, guard, &p);
         }
-        let (mut rest, mut hit) = (0u32, 0u32);
-        for (sign, &group) in by_sign.iter().enumerate() {
-            if group.count_ones() < IA_MIN_RAYS || guard {
-                rest |= group;
-                continue;
+        (p.t_min_lo, p.t_max_hi) = (t_lo, t_hi);
+        (guard, by_sign)
+    }
+
+    /// Which of the packet's rays `rays` enter each child of `node`, and the children's entry
+    /// distances where `NEAR` (for ordering; a lower bound of the rays'). With a bundle bound and enough
+    /// rays: one conservative test for the whole packet, then each child it hits against all
+    /// the rays' lanes at once (each lane exactly its ray's own test); otherwise each ray's
+    /// own test of the node.
+    #[inline(always)]
+    fn children<const GUARD: bool, const AVX2: bool, const NEAR: bool>(
+        &self,
+        p: &Packet,
+        node: &Node8,
+        rays: u32,
+    ) -> ([u32; WIDTH], [f32; WIDTH]) {
+        let mut child_rays = [0u32; WIDTH];
+        if let Some(ia) = p.ia.as_ref().filter(|_| rays.count_ones() >= IA_MIN_RAYS) {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
+            let (mut hit, t_near) = if AVX2 {
+                unsafe { ia.test8_avx2::<NEAR>(node, p.t_min_lo, p.t_max_hi) }
+            } else {
+                ia.test8::<NEAR>(node, p.t_min_lo, p.t_max_hi)
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            let (mut hit, t_near) = ia.test8::<NEAR>(node, p.t_min_lo, p.t_max_hi);
+            while hit != 0 {
+                let k = hit.trailing_zeros() as usize;
+                hit &= hit - 1;
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: as above.
+                let m = if AVX2 {
+                    unsafe { p.lanes.test_child_avx2(node, k, ia.near) }
+                } else {
+                    p.lanes.test_child(node, k, ia.near)
+                };
+                #[cfg(not(target_arch = "x86_64"))]
+                let m = p.lanes.test_child(node, k, ia.near);
+                child_rays[k] = m & rays;
             }
-            p.valid = group;
-            p.set_bundle(sign as u32);
-            hit |= self.occ_dispatch(isa, guard, &p);
+            return (child_rays, t_near);
         }
-        if rest != 0 {
-            p.valid = rest;
-            p.ia = None;
-            let (lo, hi) = p.lanes.t_bounds(rest);
-            (p.t_min_lo, p.t_max_hi) = (lo, hi);
-            hit |= self.occ_dispatch(isa, guard, &p);
+        let mut t_near = [f32::INFINITY; WIDTH];
+        let mut m = rays;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            // SAFETY: every ray in `valid` has its `tr` written.
+            let tr = unsafe { p.tr[i].assume_init_ref() };
+            let (hit, tn) = test8::<GUARD, AVX2>(tr, node, p.lanes.t_min[i], p.lanes.t_max[i]);
+            for k in 0..WIDTH {
+                let h = (hit >> k) & 1;
+                child_rays[k] |= h << i;
+                if NEAR {
+                    t_near[k] = if h != 0 && tn[k] < t_near[k] { tn[k] } else { t_near[k] };
+                }
+            }
         }
-        hit & all
+        (child_rays, t_near)
     }
 
     /// [`Bvh::occluded_packet_isa`]'s traversal on the instruction set `isa`.
     #[inline(always)]
-    fn occ_dispatch(&self, isa: Isa, guard: bool, p: &OccPacket) -> u32 {
+    fn occ_dispatch(&self, isa: Isa, guard: bool, p: &Packet) -> u32 {
         match (isa, guard) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
@@ -1025,48 +1042,7 @@ impl Bvh {
             let (e, rays) = cur;
             if e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
-                let mut child_rays = [0u32; WIDTH];
-                let mut t_near = [f32::INFINITY; WIDTH];
-                // One conservative test for the whole packet where it has a bound, then each
-                // child it hits against all the rays' lanes at once (each lane exactly its
-                // ray's own test), ordered by the bound's entry distance; the exact per-ray
-                // tests where the packet has no bound.
-                match &p.ia {
-                    Some(ia) => {
-                        // Lanes outside the packet hold -inf.
-                        let t_hi = p.lanes.t_max.iter().fold(f32::NEG_INFINITY, |m, &t| if t > m { t } else { m });
-                        let (mut hit, tn) = ia.test8(node, p.t_min_lo, t_hi);
-                        while hit != 0 {
-                            let k = hit.trailing_zeros() as usize;
-                            hit &= hit - 1;
-                            #[cfg(target_arch = "x86_64")]
-                            // SAFETY: AVX2 = true only inside `packet_avx2` (as in `test8`).
-                            let m = if AVX2 {
-                                unsafe { p.lanes.test_child_avx2(node, k, ia.near) }
-                            } else {
-                                p.lanes.test_child(node, k, ia.near)
-                            };
-                            #[cfg(not(target_arch = "x86_64"))]
-                            let m = p.lanes.test_child(node, k, ia.near);
-                            (child_rays[k], t_near[k]) = (m & rays, tn[k]);
-                        }
-                    }
-                    None => {
-                        let mut m = rays;
-                        while m != 0 {
-                            let i = m.trailing_zeros() as usize;
-                            m &= m - 1;
-                            // SAFETY: every ray in `valid` has its `tr` written.
-                            let tr = unsafe { p.tr[i].assume_init_ref() };
-                            let (hit, tn) = test8::<GUARD, AVX2>(tr, node, p.lanes.t_min[i], p.lanes.t_max[i]);
-                            for k in 0..WIDTH {
-                                let h = (hit >> k) & 1;
-                                child_rays[k] |= h << i;
-                                t_near[k] = if h != 0 && tn[k] < t_near[k] { tn[k] } else { t_near[k] };
-                            }
-                        }
-                    }
-                }
+                let (child_rays, t_near) = self.children::<GUARD, AVX2, true>(p, node, rays);
                 let base = sp;
                 for k in 0..WIDTH {
                     if child_rays[k] == 0 {
@@ -1109,12 +1085,12 @@ impl Bvh {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline(never)]
-    unsafe fn occ_packet_avx2<const GUARD: bool>(&self, p: &OccPacket) -> u32 {
+    unsafe fn occ_packet_avx2<const GUARD: bool>(&self, p: &Packet) -> u32 {
         self.traverse_occ::<GUARD, true>(p)
     }
 
     #[inline(never)]
-    fn occ_packet_baseline<const GUARD: bool>(&self, p: &OccPacket) -> u32 {
+    fn occ_packet_baseline<const GUARD: bool>(&self, p: &Packet) -> u32 {
         self.traverse_occ::<GUARD, false>(p)
     }
 
@@ -1124,7 +1100,7 @@ impl Bvh {
     /// child the bundle hits is tested against the rays' lanes together; otherwise each ray
     /// tests the node alone. Returns the mask of occluded rays.
     #[inline(always)]
-    fn traverse_occ<const GUARD: bool, const AVX2: bool>(&self, p: &OccPacket) -> u32 {
+    fn traverse_occ<const GUARD: bool, const AVX2: bool>(&self, p: &Packet) -> u32 {
         let mut stack = [MaybeUninit::<(Entry, u32)>::uninit(); STACK8];
         let mut sp = 0usize;
         let mut done = 0u32;
@@ -1133,48 +1109,7 @@ impl Bvh {
             let (e, rays) = (cur.0, cur.1 & !done);
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
-                let mut child_rays = [0u32; WIDTH];
-                match p.ia.as_ref().filter(|_| rays.count_ones() >= IA_MIN_RAYS) {
-                    Some(ia) => {
-                        #[cfg(target_arch = "x86_64")]
-                        // SAFETY: AVX2 = true only inside `occ_packet_avx2` (as in `test8`).
-                        let hit = if AVX2 {
-                            unsafe { ia.test8_avx2(node, p.t_min_lo, p.t_max_hi) }
-                        } else {
-                            ia.test8(node, p.t_min_lo, p.t_max_hi)
-                        };
-                        #[cfg(not(target_arch = "x86_64"))]
-                        let hit = ia.test8(node, p.t_min_lo, p.t_max_hi);
-                        let mut h = hit;
-                        while h != 0 {
-                            let k = h.trailing_zeros() as usize;
-                            h &= h - 1;
-                            #[cfg(target_arch = "x86_64")]
-                            // SAFETY: as above.
-                            let m = if AVX2 {
-                                unsafe { p.lanes.test_child_avx2(node, k, ia.near) }
-                            } else {
-                                p.lanes.test_child(node, k, ia.near)
-                            };
-                            #[cfg(not(target_arch = "x86_64"))]
-                            let m = p.lanes.test_child(node, k, ia.near);
-                            child_rays[k] = m & rays;
-                        }
-                    }
-                    None => {
-                        let mut m = rays;
-                        while m != 0 {
-                            let i = m.trailing_zeros() as usize;
-                            m &= m - 1;
-                            // SAFETY: every ray in `valid` has its `tr` written.
-                            let tr = unsafe { p.tr[i].assume_init_ref() };
-                            let (hit, _) = test8::<GUARD, AVX2>(tr, node, p.lanes.t_min[i], p.lanes.t_max[i]);
-                            for (k, c) in child_rays.iter_mut().enumerate() {
-                                *c |= (hit >> k & 1) << i;
-                            }
-                        }
-                    }
-                }
+                let (child_rays, _) = self.children::<GUARD, AVX2, false>(p, node, rays);
                 for k in (0..WIDTH).rev() {
                     if child_rays[k] != 0 {
                         stack[sp].write((Entry::new(node.child[k], node.count[k], 0.0), child_rays[k]));

@@ -178,49 +178,6 @@ impl TravRay {
     }
 }
 
-/// A packet of rays from one origin whose direction components share their signs (and that
-/// need no NaN guard), bounded
-/// by interval arithmetic: per axis `1/d` lies in `[inv_lo, inv_hi]` over the packet.
-/// [`IaRay::test8`] is conservative for every ray of the packet *as computed*: each ray's
-/// slab distances are `x * inv_i` with the same rounded `x = plane - origin` (same origin,
-/// same padding), and rounding is monotonic, so `min/max(x * inv_lo, x * inv_hi)` bound them;
-/// a child any ray of the packet hits (by [`TravRay::test8`]) is hit by the packet.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct IaRay {
-    pub org_near: [f32; 3],
-    pub org_far: [f32; 3],
-    pub inv_lo: [f32; 3],
-    pub inv_hi: [f32; 3],
-    pub near: [usize; 3],
-}
-
-impl IaRay {
-    /// Conservative slab test of all eight children for the packet, against
-    /// `[t_min, t_max]` (the least `t_min` and greatest current `t_max` of its rays).
-    #[inline(always)]
-    pub fn test8(&self, n: &Node8, t_min: f32, t_max: f32) -> (u32, [f32; WIDTH]) {
-        let mut mask = 0;
-        let mut t_near = [0.0f32; WIDTH];
-        for half in 0..2 {
-            let r = half * 4..half * 4 + 4;
-            let mut tn = Vec4::splat(t_min);
-            let mut tf = Vec4::splat(t_max);
-            for a in 0..3 {
-                let near = Vec4::from_slice(&n.b[a][self.near[a] & 1][r.clone()]);
-                let far = Vec4::from_slice(&n.b[a][(self.near[a] & 1) ^ 1][r.clone()]);
-                let (lo, hi) = (Vec4::splat(self.inv_lo[a]), Vec4::splat(self.inv_hi[a]));
-                let x = near - Vec4::splat(self.org_near[a]);
-                let y = far - Vec4::splat(self.org_far[a]);
-                tn = max4(tn, min4(x * lo, x * hi));
-                tf = min4(tf, max4(y * lo, y * hi));
-            }
-            mask |= (tn.cmple(tf).bitmask()) << (half * 4);
-            t_near[r].copy_from_slice(&tn.to_array());
-        }
-        (mask, t_near)
-    }
-}
-
 /// A bundle of rays from different origins whose direction components share their signs
 /// (and that need no NaN guard), bounded by interval arithmetic over both the shifted origins
 /// and `1/d`: per axis the rays' `org_near` lie in `[near_lo, near_hi]`, their `org_far` in
@@ -230,7 +187,8 @@ impl IaRay {
 /// product over a box of operands takes its extremes at the corners, so the least of the
 /// four rounded corner products bounds it from below (the greatest bounds far distances from
 /// above); a child any ray of the bundle hits (by [`TravRay::test8`]) is hit by the bundle.
-/// Shadow rays of a pixel block towards one light are such a bundle.
+/// Shadow rays of a pixel block towards one light are such a bundle, and so are camera rays
+/// of a block (one origin: its intervals are points).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct IaBundle {
     pub near_lo: [f32; 3],
@@ -244,10 +202,12 @@ pub(crate) struct IaBundle {
 
 impl IaBundle {
     /// Conservative slab test of all eight children for the bundle against `[t_min, t_max]`
-    /// (the least `t_min` and greatest `t_max` of its rays): the hit mask.
+    /// (the least `t_min` and greatest `t_max` of its rays): the hit mask, and where `NEAR`
+    /// the entry distances (a lower bound of every ray's; zeros otherwise).
     #[inline(always)]
-    pub fn test8(&self, n: &Node8, t_min: f32, t_max: f32) -> u32 {
+    pub fn test8<const NEAR: bool>(&self, n: &Node8, t_min: f32, t_max: f32) -> (u32, [f32; WIDTH]) {
         let mut mask = 0;
+        let mut t_near = [0.0f32; WIDTH];
         for half in 0..2 {
             let r = half * 4..half * 4 + 4;
             let mut tn = Vec4::splat(t_min);
@@ -262,8 +222,11 @@ impl IaBundle {
                 tf = min4(tf, max4(max4(y0 * lo, y0 * hi), max4(y1 * lo, y1 * hi)));
             }
             mask |= (tn.cmple(tf).bitmask()) << (half * 4);
+            if NEAR {
+                t_near[r].copy_from_slice(&tn.to_array());
+            }
         }
-        mask
+        (mask, t_near)
     }
 
     /// [`IaBundle::test8`] as 8-lane AVX2 operations; the same mask.
@@ -273,7 +236,7 @@ impl IaBundle {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline]
-    pub unsafe fn test8_avx2(&self, n: &Node8, t_min: f32, t_max: f32) -> u32 {
+    pub unsafe fn test8_avx2<const NEAR: bool>(&self, n: &Node8, t_min: f32, t_max: f32) -> (u32, [f32; WIDTH]) {
         use std::arch::x86_64::*;
         let mut tn = _mm256_set1_ps(t_min);
         let mut tf = _mm256_set1_ps(t_max);
@@ -297,7 +260,13 @@ impl IaBundle {
             tn = _mm256_max_ps(t0, tn);
             tf = _mm256_min_ps(t1, tf);
         }
-        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32
+        let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32;
+        let mut t_near = [0.0f32; WIDTH];
+        if NEAR {
+            // SAFETY: `t_near` holds eight f32; the unaligned store has no alignment need.
+            unsafe { _mm256_storeu_ps(t_near.as_mut_ptr(), tn) };
+        }
+        (mask, t_near)
     }
 }
 
