@@ -57,6 +57,25 @@ impl CameraFrame {
         (self.forward + u * self.right + v * self.up).normalize()
     }
 
+    /// [`CameraFrame::direction`] through the points (x_j, y), lane by lane in the same
+    /// operation order (bit for bit), for a frame loop that forms a row of a pixel block's
+    /// rays at once: `out[axis][j]`.
+    #[inline(always)]
+    pub fn direction_lanes<const N: usize>(&self, x: &[f32; N], y: f32) -> [[f32; N]; 3] {
+        let (w, h) = (self.width as f32, self.height as f32);
+        let v = (1.0 - y / h * 2.0) * self.tan_half;
+        let mut d = [[0.0f32; N]; 3];
+        for j in 0..N {
+            let u = (x[j] / w * 2.0 - 1.0) * self.tan_half * w / h;
+            let c: [f32; 3] = std::array::from_fn(|a| self.forward[a] + u * self.right[a] + v * self.up[a]);
+            let recip = 1.0 / ((c[0] * c[0] + c[1] * c[1]) + c[2] * c[2]).sqrt();
+            for a in 0..3 {
+                d[a][j] = c[a] * recip;
+            }
+        }
+        d
+    }
+
     /// The pixel coordinates (x, y) where a world point projects, or None behind the camera.
     pub fn project(&self, p: Vec3) -> Option<(f32, f32)> {
         let d = p - self.origin;
@@ -87,5 +106,30 @@ mod tests {
         let (x, y) = f.project(p).unwrap();
         // f32 round trip through normalize and dot products: well under 1e-3 pixel.
         assert!((x - 10.5).abs() < 1e-3 && (y - 40.5).abs() < 1e-3, "{x} {y}");
+    }
+
+    #[test]
+    fn direction_lanes_are_direction_bit_for_bit() {
+        let cam = Camera {
+            position: Vec3::new(1.2, 1.9, 4.5),
+            look_at: Vec3::new(0.0, 0.65, 0.0),
+            up: Vec3::Y,
+            fov_deg: 35.0,
+        };
+        let f = cam.frame(1280, 720);
+        for y in [0.5, 17.25, 359.5, 719.5] {
+            for x0 in [0.0f32, 8.0, 640.0, 1272.0, 3.3] {
+                let xs: [f32; 8] = std::array::from_fn(|j| x0 + j as f32 + 0.5);
+                let d = f.direction_lanes(&xs, y);
+                for (j, &x) in xs.iter().enumerate() {
+                    let one = f.direction(x, y);
+                    assert_eq!(
+                        [d[0][j], d[1][j], d[2][j]].map(f32::to_bits),
+                        one.to_array().map(f32::to_bits),
+                        "({x}, {y})"
+                    );
+                }
+            }
+        }
     }
 }

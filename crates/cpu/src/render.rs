@@ -254,19 +254,26 @@ where
                 return None;
             }
             for y in by..(by + BLOCK_H).min(y1) {
+                // One sample per pixel: exactly the pixel centres, the row's directions at once.
+                let centres = (spp == 1).then(|| row_directions(frame, bx, y));
                 for x in bx..(bx + BLOCK_W).min(x1) {
                     let pixel = y as u64 * w as u64 + x as u64;
                     for s in 0..spp {
-                        let mut rng =
-                            if seeded { Rng::new(scene.render.seed, pixel, s as u64) } else { unused.clone() };
-                        let off = if spp == 1 {
-                            glam::Vec2::splat(0.5) // exactly the pixel centre
+                        if let Some(d) = &centres {
+                            let j = (x - bx) as usize;
+                            dirs[n] = Vec3::new(d[0][j], d[1][j], d[2][j]);
+                            if seeded {
+                                rngs[n] = Rng::new(scene.render.seed, pixel, s as u64);
+                            }
                         } else {
-                            stratified_2d(s, spp, crate::sampling::mix64(pixel ^ scene.render.seed) as u32, &mut rng)
-                        };
-                        dirs[n] = frame.direction(x as f32 + off.x, y as f32 + off.y);
+                            let mut rng =
+                                if seeded { Rng::new(scene.render.seed, pixel, s as u64) } else { unused.clone() };
+                            let seed = crate::sampling::mix64(pixel ^ scene.render.seed) as u32;
+                            let off = stratified_2d(s, spp, seed, &mut rng);
+                            dirs[n] = frame.direction(x as f32 + off.x, y as f32 + off.y);
+                            rngs[n] = rng;
+                        }
                         slot[n] = ((y - y0) * tw + (x - x0)) as usize;
-                        rngs[n] = rng;
                         n += 1;
                         if n == P {
                             flush(&mut n, &slot, &dirs, &mut rngs, &mut sums, rays);
@@ -281,6 +288,28 @@ where
     }
     let inv = 1.0 / spp as f32;
     Some(sums.into_iter().map(|s| s * inv).collect())
+}
+
+/// The camera directions through the centres of the BLOCK_W pixels (x0 + j, y) of a block
+/// row, `[axis][j]`: [`CameraFrame::direction`] at (x0 + j + 0.5, y + 0.5) bit for bit
+/// ([`CameraFrame::direction_lanes`]), eight square roots and divisions to an instruction
+/// where the CPU has AVX2.
+#[inline(always)]
+fn row_directions(frame: &CameraFrame, x0: u32, y: u32) -> [[f32; BLOCK_W as usize]; 3] {
+    let xs: [f32; BLOCK_W as usize] = std::array::from_fn(|j| (x0 + j as u32) as f32 + 0.5);
+    let y = y as f32 + 0.5;
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        /// # Safety
+        /// The CPU must support AVX2.
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2(frame: &CameraFrame, xs: &[f32; BLOCK_W as usize], y: f32) -> [[f32; BLOCK_W as usize]; 3] {
+            frame.direction_lanes(xs, y)
+        }
+        // SAFETY: the CPU supports AVX2.
+        return unsafe { avx2(frame, &xs, y) };
+    }
+    frame.direction_lanes(&xs, y)
 }
 
 /// Bytes the CPU frame loop needs for a W×H frame: the tile results and the image (f32 RGB

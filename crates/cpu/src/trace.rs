@@ -26,9 +26,11 @@
 use std::mem::MaybeUninit;
 
 use glam::Vec3;
-use illum_core::light::{LightSample, PreparedLight};
+use illum_core::light::PreparedLight;
 use illum_core::scene::Scene;
-use illum_core::shading::{ambient_term, light_terms, Convention, Material, Terms};
+use illum_core::shading::{
+    add_light_terms_lanes, ambient_term, light_terms, Convention, Material, MaterialLanes, TermLanes, Terms,
+};
 
 use crate::accel::RayPacket;
 use crate::layers::Layers;
@@ -85,16 +87,6 @@ impl<'a> Tracer<'a> {
             convention: scene.render.convention,
             lights: scene.lights.iter().map(|l| l.prepare()).collect(),
         }
-    }
-
-    /// The shadow ray for S_i of a light seen from the hit along unit `l` at distance `dist`:
-    /// its origin (moved off the surface) and `t_max`.
-    #[inline(always)]
-    fn shadow_ray(&self, hit: &Hit, ng: Vec3, l: Vec3, dist: f32) -> (Vec3, f32) {
-        let o = self.world.offset(hit.p, ng, l);
-        // Stop just short of a light at finite distance: nothing lies beyond it that matters.
-        let t_max = if dist.is_finite() { (o - (hit.p + l * dist)).length() * (1.0 - 1e-6) } else { f32::INFINITY };
-        (o, t_max)
     }
 
     /// Whether the segment from the hit (moved off the surface along `l`) to the point
@@ -213,69 +205,124 @@ impl<'a> Tracer<'a> {
         Point { hit, ng, n, v, out }
     }
 
-    /// The point, spot and directional lights at every point of `pts` (at most `N`): the
-    /// lights' samples and shadow rays light by light, so that the shadow rays of a pixel
-    /// block towards one light go out as one packet ([`World::occluded_packet`]), then each
-    /// point's terms summed in light order, as [`Tracer::shade`] of that point alone sums
-    /// them, so the result does not depend on the grouping.
+    /// The point, spot and directional lights at every point of `pts` (at most `N`), light by
+    /// light: the light's samples at all points at once ([`PreparedLight::sample_lanes`]),
+    /// their shadow rays as one packet ([`World::occluded_lanes`]), and the terms added lane
+    /// by lane ([`add_light_terms_lanes`]). Every lane is bit for bit what the scalar
+    /// equations (`Light::sample`, `World::offset`, `light_terms`) give for that point alone,
+    /// summed in light order, so the result does not depend on the grouping.
     #[inline(always)]
     fn direct<const N: usize>(&self, pts: &mut [Point], rays: &mut u64) {
-        /// Lights sampled per pass (their samples are held for all points at once).
-        const L: usize = 4;
+        #[cfg(target_arch = "x86_64")]
+        if N > 1 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2.
+            return unsafe { self.direct_avx2::<N>(pts, rays) };
+        }
+        self.direct_lanes::<N>(pts, rays)
+    }
+
+    /// [`Tracer::direct`] compiled for AVX2: eight lanes to an instruction. The operations
+    /// are the same (the compiler never fuses or reorders them), so are the bits.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn direct_avx2<const N: usize>(&self, pts: &mut [Point], rays: &mut u64) {
+        self.direct_lanes::<N>(pts, rays)
+    }
+
+    #[inline(always)]
+    fn direct_lanes<const N: usize>(&self, pts: &mut [Point], rays: &mut u64) {
         assert!(pts.len() <= N && N <= crate::accel::PACKET, "Tracer::direct");
-        for lights in self.lights.chunks(L) {
-            // Per light: each point's sample (where `has` has its bit), whether it faces the
-            // light (`lit`) and whether it sees it (`vis`). Uninitialised storage: a pixel
-            // block's worth, zeroed per block, cost as much as a light's shading.
-            let mut eval = [[MaybeUninit::<LightSample>::uninit(); N]; L];
-            let (mut has, mut lit, mut vis) = ([0u32; L], [0u32; L], [0u32; L]);
-            for (li, light) in lights.iter().enumerate() {
-                let mut packet = RayPacket::default();
-                let mut ray_of = [0u8; N];
-                let mut k = 0;
-                for (j, pt) in pts.iter().enumerate() {
-                    let Some(ls) = light.sample(pt.hit.p) else { continue };
-                    let faces = pt.n.dot(ls.l) > 0.0 && ls.e > 0.0;
-                    if faces && light.light.shadows {
-                        let (o, t) = self.shadow_ray(pt.hit, pt.ng, ls.l, ls.distance);
-                        packet.set(k, o, ls.l, 0.0, t);
-                        ray_of[k] = j as u8;
-                        k += 1;
+        if self.lights.is_empty() {
+            return;
+        }
+        let live = pts.len();
+        // The points struct of arrays: position, shading and geometric normal, V, the size of
+        // the shadow-ray origin's step off the surface, material, and the terms so far.
+        let lanes = || [[0.0f32; N]; 3];
+        let (mut p, mut n, mut ng, mut v) = (lanes(), lanes(), lanes(), lanes());
+        let mut step = [0.0f32; N];
+        let mut mat = MaterialLanes::<N>::default();
+        let mut acc = TermLanes::<N>::default();
+        for (j, pt) in pts.iter().enumerate() {
+            for a in 0..3 {
+                (p[a][j], n[a][j], ng[a][j], v[a][j]) = (pt.hit.p[a], pt.n[a], pt.ng[a], pt.v[a]);
+                acc.ambient[a][j] = pt.out.terms.ambient[a];
+                acc.diffuse[a][j] = pt.out.terms.diffuse[a];
+                acc.specular[a][j] = pt.out.terms.specular[a];
+            }
+            step[j] = self.world.offset_size(pt.hit.p);
+            mat.set(j, &self.scene.materials[pt.hit.material as usize]);
+        }
+        let (mut lit_rays, mut blocked_rays) = ([0u32; N], [0u32; N]);
+        // Lane j of the packet is point j's shadow ray; t_min stays 0.
+        let mut packet = RayPacket { len: live, ..Default::default() };
+        for light in &self.lights {
+            let mut ls = light.sample_lanes(&p);
+            // Facing the light: N·L > 0 and E > 0 (S_i is then 1 unless a shadow ray is blocked).
+            let mut faces = [false; N];
+            for j in 0..N {
+                ls.has[j] &= j < live;
+                let n_dot_l = (n[0][j] * ls.l[0][j] + n[1][j] * ls.l[1][j]) + n[2][j] * ls.l[2][j];
+                faces[j] = ls.has[j] && n_dot_l > 0.0 && ls.e[j] > 0.0;
+            }
+            let blocked = if light.light.shadows {
+                for j in 0..N {
+                    // `Tracer::shadow_ray`: the origin moved off the surface to the light's side
+                    // (p ± ng·step, `World::offset`), t_max just short of a light at finite
+                    // distance.
+                    let ng_dot_l = (ng[0][j] * ls.l[0][j] + ng[1][j] * ls.l[1][j]) + ng[2][j] * ls.l[2][j];
+                    let signed = if ng_dot_l >= 0.0 { step[j] } else { -step[j] };
+                    let dist = ls.distance[j];
+                    let mut w = [0.0f32; 3];
+                    for a in 0..3 {
+                        let o = p[a][j] + ng[a][j] * signed;
+                        (packet.org[a][j], packet.dir[a][j]) = (o, ls.l[a][j]);
+                        w[a] = o - (p[a][j] + ls.l[a][j] * dist);
                     }
-                    eval[li][j].write(ls);
-                    has[li] |= 1 << j;
-                    lit[li] |= u32::from(faces) << j;
+                    packet.t_max[j] = if dist.is_finite() {
+                        ((w[0] * w[0] + w[1] * w[1]) + w[2] * w[2]).sqrt() * (1.0 - 1e-6)
+                    } else {
+                        f32::INFINITY
+                    };
                 }
-                vis[li] = lit[li];
-                packet.len = k;
-                *rays += k as u64;
-                let blocked = match k {
+                let mut cast = 0u32;
+                for (j, &f) in faces.iter().enumerate() {
+                    cast |= u32::from(f) << j;
+                }
+                *rays += cast.count_ones() as u64;
+                match cast.count_ones() {
                     0 => 0,
-                    1 => u32::from(self.world.occluded(packet.origin(0), packet.dir(0), 0.0, packet.t_max[0])),
-                    _ => self.world.occluded_packet(&packet),
-                };
-                for (r, &j) in ray_of[..k].iter().enumerate() {
-                    vis[li] &= !((blocked >> r & 1) << j);
-                }
-            }
-            for (j, pt) in pts.iter_mut().enumerate() {
-                let m = &self.scene.materials[pt.hit.material as usize];
-                let mut terms = pt.out.terms;
-                for (li, light) in lights.iter().enumerate() {
-                    if has[li] >> j & 1 == 0 {
-                        continue;
+                    1 => {
+                        let i = cast.trailing_zeros() as usize;
+                        let hit = self.world.occluded(packet.origin(i), packet.dir(i), 0.0, packet.t_max[i]);
+                        u32::from(hit) << i
                     }
-                    // SAFETY: `has` marks the samples written.
-                    let ls = unsafe { eval[li][j].assume_init() };
-                    let s = if vis[li] >> j & 1 != 0 { 1.0 } else { 0.0 };
-                    if lit[li] >> j & 1 != 0 {
-                        pt.out.shadow_rays += 1;
-                        pt.out.shadow_blocked += (s == 0.0) as u32;
-                    }
-                    terms += light_terms(m, self.convention, pt.n, pt.v, ls.l, ls.e, light.light.color, s);
+                    _ => self.world.occluded_lanes(&packet, cast),
                 }
-                pt.out.terms = terms;
+            } else {
+                0
+            };
+            let mut s = [0.0f32; N];
+            for j in 0..N {
+                let seen = faces[j] && blocked >> j & 1 == 0;
+                s[j] = if seen { 1.0 } else { 0.0 };
+                lit_rays[j] += u32::from(faces[j]);
+                blocked_rays[j] += u32::from(faces[j] && !seen);
             }
+            add_light_terms_lanes(&mat, self.convention, &n, &v, &ls, light.light.color, &s, &mut acc);
+        }
+        let lane = |x: &[[f32; N]; 3], j: usize| Vec3::new(x[0][j], x[1][j], x[2][j]);
+        for (j, pt) in pts.iter_mut().enumerate() {
+            pt.out.terms = Terms {
+                ambient: lane(&acc.ambient, j),
+                diffuse: lane(&acc.diffuse, j),
+                specular: lane(&acc.specular, j),
+            };
+            pt.out.shadow_rays += lit_rays[j];
+            pt.out.shadow_blocked += blocked_rays[j];
         }
     }
 
@@ -382,6 +429,127 @@ impl Integrator for Tracer<'_> {
         for (pt, &i) in pts.iter_mut().zip(&of) {
             self.shade_end(pt, 0, &mut rngs[i], rays);
             out[i] = pt.out.total();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+    use illum_core::light::{Falloff, Light, LightKind};
+    use illum_core::scene::Scene;
+    use illum_core::shading::{light_terms, Convention, Model, Terms};
+
+    use super::{Point, Tracer};
+    use crate::world::{Hit, World};
+
+    /// The direct light at one point as the scalar equations give it, light by light: the
+    /// sample (`Light::sample`), the shadow ray (`World::offset`, t_max just short of the
+    /// light) cast alone (`World::occluded`), and `light_terms`.
+    fn scalar_direct(t: &Tracer, pt: &Point) -> (Terms, u32, u32) {
+        let (mut terms, mut lit, mut blocked) = (pt.out.terms, 0, 0);
+        let m = &t.scene.materials[pt.hit.material as usize];
+        for light in &t.scene.lights {
+            let Some(ls) = light.sample(pt.hit.p) else { continue };
+            let faces = pt.n.dot(ls.l) > 0.0 && ls.e > 0.0;
+            let mut seen = faces;
+            if faces && light.shadows {
+                let o = t.world.offset(pt.hit.p, pt.ng, ls.l);
+                let t_max = if ls.distance.is_finite() {
+                    (o - (pt.hit.p + ls.l * ls.distance)).length() * (1.0 - 1e-6)
+                } else {
+                    f32::INFINITY
+                };
+                seen = !t.world.occluded(o, ls.l, 0.0, t_max);
+            }
+            lit += u32::from(faces);
+            blocked += u32::from(faces && !seen);
+            let s = if seen { 1.0 } else { 0.0 };
+            terms += light_terms(m, t.convention, pt.n, pt.v, ls.l, ls.e, light.color, s);
+        }
+        (terms, lit, blocked)
+    }
+
+    /// A bumpy sphere on a plane, Blinn-Phong, under every kind of light: a Warn spot and a
+    /// smooth one, a point light with a range, a directional light without shadows.
+    fn scene(convention: Convention) -> Scene {
+        let mut s = crate::bench::displaced_sphere_scene(5_000);
+        (s.render.width, s.render.height) = (64, 48);
+        s.render.convention = convention;
+        s.materials[0].model = Model::BlinnPhong;
+        (s.materials[0].specular, s.materials[0].shininess) = (Vec3::splat(0.3), 40.0);
+        let spot = |falloff, position: Vec3| Light {
+            kind: LightKind::Spot {
+                position,
+                direction: (-position).normalize(),
+                cutoff: 25f32.to_radians(),
+                exponent: 5.0,
+                power: 300.0,
+                falloff,
+            },
+            color: Vec3::new(0.8, 0.9, 1.0),
+            shadows: true,
+            range: None,
+        };
+        s.lights.push(spot(Falloff::Warn, Vec3::new(-2.0, 3.0, 1.5)));
+        s.lights.push(spot(Falloff::Smooth { inner: 0.2 }, Vec3::new(2.0, 2.5, -1.0)));
+        s.lights.push(Light {
+            kind: LightKind::Point { position: Vec3::new(1.5, 2.5, 2.0), power: 200.0 },
+            color: Vec3::ONE,
+            shadows: true,
+            range: Some(4.0),
+        });
+        s.lights.push(Light {
+            kind: LightKind::Directional { direction: Vec3::new(0.3, -1.0, 0.2).normalize(), irradiance: 0.7 },
+            color: Vec3::new(1.0, 0.5, 0.25),
+            shadows: false,
+            range: None,
+        });
+        s
+    }
+
+    /// Every point of a block shaded together gets exactly the scalar equations' terms and
+    /// shadow counts (bit for bit), in blocks of 32, of 7 and one point at a time.
+    #[test]
+    fn direct_in_lanes_is_the_scalar_equations_bit_for_bit() {
+        for conv in [Convention::Physical, Convention::Lecture] {
+            let s = scene(conv);
+            let world = World::new(&s);
+            let t = Tracer::new(&s, &world);
+            let frame = s.camera.frame(s.render.width, s.render.height);
+            let mut hits: Vec<(Hit, Vec3)> = Vec::new();
+            for y in 0..s.render.height {
+                for x in 0..s.render.width {
+                    let d = frame.direction(x as f32 + 0.5, y as f32 + 0.5);
+                    hits.extend(world.intersect(frame.origin, d, 0.0, f32::INFINITY).map(|h| (h, d)));
+                }
+            }
+            assert!(hits.len() > 1000, "{} hits", hits.len());
+            let (mut lit, mut blocked) = (0, 0);
+            for block in [32, 7, 1] {
+                for chunk in hits.chunks(block) {
+                    let (mut rng, mut rays) = (crate::sampling::Rng::new(0, 0, 0), 0);
+                    let mut pts: Vec<Point> =
+                        chunk.iter().map(|(h, d)| t.shade_begin(h, *d, &mut rng, &mut rays)).collect();
+                    let expect: Vec<_> = pts.iter().map(|pt| scalar_direct(&t, pt)).collect();
+                    match block {
+                        32 => t.direct::<32>(&mut pts, &mut rays),
+                        7 => t.direct::<7>(&mut pts, &mut rays),
+                        _ => t.direct::<1>(&mut pts, &mut rays),
+                    }
+                    for (pt, (terms, l, b)) in pts.iter().zip(expect) {
+                        let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+                        let got = pt.out.terms;
+                        assert_eq!(bits(got.ambient), bits(terms.ambient), "{conv:?} at {}", pt.hit.p);
+                        assert_eq!(bits(got.diffuse), bits(terms.diffuse), "{conv:?} at {}", pt.hit.p);
+                        assert_eq!(bits(got.specular), bits(terms.specular), "{conv:?} at {}", pt.hit.p);
+                        assert_eq!((pt.out.shadow_rays, pt.out.shadow_blocked), (l, b));
+                        (lit, blocked) = (lit + l, blocked + b);
+                    }
+                }
+            }
+            // The comparison covers lit and shadowed points.
+            assert!(blocked > 100 && lit > blocked + 1000, "{conv:?}: {lit} lit, {blocked} blocked");
         }
     }
 }

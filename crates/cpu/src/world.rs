@@ -185,12 +185,18 @@ impl World {
     /// A ray origin moved off the surface at `p` (normal `ng`) to the side `dir` leaves to.
     #[inline(always)]
     pub fn offset(&self, p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
-        let e = OFFSET_REL * (p.abs().max_element() + 1e-2 * self.scale);
+        let e = self.offset_size(p);
         if ng.dot(dir) >= 0.0 {
             p + ng * e
         } else {
             p - ng * e
         }
+    }
+
+    /// How far [`World::offset`] moves a point at `p` along its normal (scene units).
+    #[inline(always)]
+    pub fn offset_size(&self, p: Vec3) -> f32 {
+        OFFSET_REL * (p.abs().max_element() + 1e-2 * self.scale)
     }
 
     /// Closest intersection with t in (t_min, t_max); `dir` must be unit length.
@@ -232,9 +238,18 @@ impl World {
     /// shapes are tested ray by ray, the BVH with the rays they leave open as one packet
     /// ([`Bvh::occluded_packet`]).
     pub fn occluded_packet(&self, rays: &RayPacket) -> u32 {
+        self.occluded_lanes(rays, if rays.len == 0 { 0 } else { u32::MAX >> (32 - rays.len) })
+    }
+
+    /// [`World::occluded_packet`] of the lanes in `active` (all below `rays.len`); other
+    /// lanes' bits are 0.
+    pub fn occluded_lanes(&self, rays: &RayPacket, active: u32) -> u32 {
         let mut blocked = 0u32;
         if !(self.spheres.is_empty() && self.planes.is_empty()) {
-            for i in 0..rays.len {
+            let mut m = active;
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
                 let (o, d, lo, hi) = (rays.origin(i), rays.dir(i), rays.t_min[i], rays.t_max[i]);
                 let hit = self.sphere_blocks(o, d, lo, hi) || self.plane_blocks(o, d, lo, hi);
                 blocked |= u32::from(hit) << i;
@@ -242,15 +257,16 @@ impl World {
         }
         for q in &self.quads {
             for g in 0..rays.len.div_ceil(4) {
-                blocked |= quad_lanes(q, rays, g, &rays.t_max).0 << (4 * g);
+                if active >> (4 * g) & 0xF != 0 {
+                    blocked |= quad_lanes(q, rays, g, &rays.t_max).0 << (4 * g);
+                }
             }
         }
-        let all = if rays.len == 0 { 0 } else { u32::MAX >> (32 - rays.len) };
-        blocked &= all;
-        if blocked == all {
+        blocked &= active;
+        if blocked == active {
             return blocked;
         }
-        blocked | self.bvh.occluded_packet(rays, all & !blocked)
+        blocked | self.bvh.occluded_packet(rays, active & !blocked)
     }
 
     /// The closest analytic shape (sphere, quad, plane) on the ray: its t (or `t_max`) and hit.

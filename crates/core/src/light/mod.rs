@@ -3,11 +3,13 @@
 //! multiply by max(N·L, 0) (physical) or use E as the lecture does.
 
 pub mod directional;
+mod lanes;
 pub mod point;
 pub mod spot;
 
 use glam::Vec3;
 
+pub use lanes::SampleLanes;
 pub use spot::Falloff;
 
 #[derive(Debug, Clone, PartialEq)]

@@ -31,9 +31,12 @@ pub mod blinn_phong;
 #[cfg(test)]
 pub(crate) mod chi2;
 pub mod lambert;
+mod lanes;
 pub mod phong;
 
 use glam::{Vec2, Vec3};
+
+pub use lanes::{add_light_terms_lanes, MaterialLanes, TermLanes};
 
 /// Which of the two sets of equations above is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

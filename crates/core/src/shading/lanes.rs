@@ -1,0 +1,205 @@
+//! [`super::light_terms`] at `N` shading points for one light, struct of arrays: lane j adds exactly
+//! what `light_terms` of point j gives, in the same operation order, so that a block of points
+//! shaded together sums to the same bits as each point alone. The specular lobes (a libm
+//! `powf` each) are evaluated lane by lane with the scalar functions; the rest runs several
+//! lanes to an instruction.
+
+// Lane loops index several arrays by the same lane (the form a compiler vectorises).
+#![allow(clippy::needless_range_loop)]
+
+use glam::Vec3;
+
+use super::{specular_f, specular_lobe, Convention, Material, Model};
+use crate::light::SampleLanes;
+
+/// The materials of `N` points, struct of arrays (`[axis][lane]`).
+#[derive(Debug, Clone, Copy)]
+pub struct MaterialLanes<const N: usize> {
+    pub diffuse: [[f32; N]; 3],
+    pub specular: [[f32; N]; 3],
+    pub ambient: [[f32; N]; 3],
+    pub model: [Model; N],
+    pub shininess: [f32; N],
+}
+
+impl<const N: usize> Default for MaterialLanes<N> {
+    fn default() -> Self {
+        MaterialLanes {
+            diffuse: [[0.0; N]; 3],
+            specular: [[0.0; N]; 3],
+            ambient: [[0.0; N]; 3],
+            model: [Model::Lambert; N],
+            shininess: [0.0; N],
+        }
+    }
+}
+
+impl<const N: usize> MaterialLanes<N> {
+    #[inline(always)]
+    pub fn set(&mut self, j: usize, m: &Material) {
+        for a in 0..3 {
+            self.diffuse[a][j] = m.diffuse[a];
+            self.specular[a][j] = m.specular[a];
+            self.ambient[a][j] = m.ambient[a];
+        }
+        self.model[j] = m.model;
+        self.shininess[j] = m.shininess;
+    }
+}
+
+/// Reflected radiance by term at `N` points (`[axis][lane]`), W/(m²·sr).
+#[derive(Debug, Clone, Copy)]
+pub struct TermLanes<const N: usize> {
+    pub ambient: [[f32; N]; 3],
+    pub diffuse: [[f32; N]; 3],
+    pub specular: [[f32; N]; 3],
+}
+
+impl<const N: usize> Default for TermLanes<N> {
+    fn default() -> Self {
+        TermLanes { ambient: [[0.0; N]; 3], diffuse: [[0.0; N]; 3], specular: [[0.0; N]; 3] }
+    }
+}
+
+#[inline(always)]
+fn lane<const N: usize>(v: &[[f32; N]; 3], j: usize) -> Vec3 {
+    Vec3::new(v[0][j], v[1][j], v[2][j])
+}
+
+/// `acc[j] += `[`light_terms`](super::light_terms)`(m_j, conv, n_j, v_j, L_j, E_j, c_light, s_j)` for every lane j
+/// where `ls.has[j]`, bit for bit; other lanes are left as they are.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn add_light_terms_lanes<const N: usize>(
+    m: &MaterialLanes<N>,
+    conv: Convention,
+    n: &[[f32; N]; 3],
+    v: &[[f32; N]; 3],
+    ls: &SampleLanes<N>,
+    c_light: Vec3,
+    s: &[f32; N],
+    acc: &mut TermLanes<N>,
+) {
+    // The specular factor: f_s without ρs (physical) or spec_i (lecture); 0 for Lambert,
+    // whose `specular_f` and `specular_lobe` are 0.
+    let mut f = [0.0f32; N];
+    for j in 0..N {
+        if ls.has[j] && m.model[j] != Model::Lambert {
+            let (nj, lj, vj) = (lane(n, j), lane(&ls.l, j), lane(v, j));
+            f[j] = match conv {
+                Convention::Physical => specular_f(m.model[j], nj, lj, vj, m.shininess[j]),
+                Convention::Lecture => specular_lobe(m.model[j], nj, lj, vj, m.shininess[j]),
+            };
+        }
+    }
+    match conv {
+        Convention::Physical => {
+            for j in 0..N {
+                let (e, sj) = (ls.e[j], s[j]);
+                let n_dot_l = ((n[0][j] * ls.l[0][j] + n[1][j] * ls.l[1][j]) + n[2][j] * ls.l[2][j]).max(0.0);
+                // Where light_terms returns Terms::default(), zeros are added.
+                let lit = !(n_dot_l <= 0.0 || e <= 0.0 || sj <= 0.0);
+                let k = sj * e * n_dot_l;
+                for a in 0..3 {
+                    let ka = c_light[a] * k;
+                    let diffuse = if lit { ka * (m.diffuse[a][j] * std::f32::consts::FRAC_1_PI) } else { 0.0 };
+                    let specular = if lit { ka * m.specular[a][j] * f[j] } else { 0.0 };
+                    let has = ls.has[j];
+                    acc.ambient[a][j] = if has { acc.ambient[a][j] + 0.0 } else { acc.ambient[a][j] };
+                    acc.diffuse[a][j] = if has { acc.diffuse[a][j] + diffuse } else { acc.diffuse[a][j] };
+                    acc.specular[a][j] = if has { acc.specular[a][j] + specular } else { acc.specular[a][j] };
+                }
+            }
+        }
+        Convention::Lecture => {
+            for j in 0..N {
+                let (e, sj) = (ls.e[j], s[j]);
+                let n_dot_l = ((n[0][j] * ls.l[0][j] + n[1][j] * ls.l[1][j]) + n[2][j] * ls.l[2][j]).max(0.0);
+                for a in 0..3 {
+                    let ambient = m.ambient[a][j] * e;
+                    let diffuse = m.diffuse[a][j] * (e * sj * n_dot_l);
+                    let specular = m.specular[a][j] * c_light[a] * (e * sj * f[j]);
+                    let has = ls.has[j];
+                    acc.ambient[a][j] = if has { acc.ambient[a][j] + ambient } else { acc.ambient[a][j] };
+                    acc.diffuse[a][j] = if has { acc.diffuse[a][j] + diffuse } else { acc.diffuse[a][j] };
+                    acc.specular[a][j] = if has { acc.specular[a][j] + specular } else { acc.specular[a][j] };
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shading::{light_terms, Terms};
+
+    /// Every lane equals the scalar sum of `light_terms`, light after light, bit for bit:
+    /// both conventions, all three models, lit, unlit, shadowed and back-facing lanes.
+    #[test]
+    fn lanes_add_exactly_the_scalar_terms() {
+        const N: usize = 16;
+        let mut seed = 0x2545_f491u32;
+        let mut rand = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32
+        };
+        let unit = |rand: &mut dyn FnMut() -> f32| Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize();
+        let models = [Model::Lambert, Model::Phong, Model::BlinnPhong];
+        for conv in [Convention::Physical, Convention::Lecture] {
+            for round in 0..50 {
+                let mats: Vec<Material> = (0..N)
+                    .map(|j| Material {
+                        model: models[(j + round) % 3],
+                        diffuse: Vec3::new(0.7, 0.5, 0.3) * (j as f32 / N as f32),
+                        specular: Vec3::splat(0.2),
+                        ambient: Vec3::new(0.1, 0.2, 0.3),
+                        shininess: [1.0, 60.0, 1e4][j % 3],
+                        ..Default::default()
+                    })
+                    .collect();
+                let mut ml = MaterialLanes::<N>::default();
+                let (mut n, mut v) = ([[0.0; N]; 3], [[0.0; N]; 3]);
+                let mut acc = TermLanes::<N>::default();
+                let mut scalar = vec![Terms::default(); N];
+                let (mut nv, mut vv) = (Vec::new(), Vec::new());
+                for (j, m) in mats.iter().enumerate() {
+                    ml.set(j, m);
+                    let (nj, vj) = (unit(&mut rand), unit(&mut rand));
+                    for a in 0..3 {
+                        (n[a][j], v[a][j]) = (nj[a], vj[a]);
+                    }
+                    nv.push(nj);
+                    vv.push(vj);
+                }
+                for light in 0..3 {
+                    let c = Vec3::new(1.0, 0.9, 0.8 - 0.1 * light as f32);
+                    let mut ls =
+                        SampleLanes::<N> { l: [[0.0; N]; 3], distance: [1.0; N], e: [0.0; N], has: [false; N] };
+                    let mut s = [0.0; N];
+                    for j in 0..N {
+                        let l = unit(&mut rand);
+                        for a in 0..3 {
+                            ls.l[a][j] = l[a];
+                        }
+                        ls.e[j] = if j % 5 == 0 { 0.0 } else { 10.0 * rand() };
+                        ls.has[j] = j % 7 != 3;
+                        s[j] = if rand() < 0.3 { 0.0 } else { 1.0 };
+                        if ls.has[j] {
+                            scalar[j] += light_terms(&mats[j], conv, nv[j], vv[j], l, ls.e[j], c, s[j]);
+                        }
+                    }
+                    add_light_terms_lanes(&ml, conv, &n, &v, &ls, c, &s, &mut acc);
+                }
+                for (j, t) in scalar.iter().enumerate() {
+                    let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+                    assert_eq!(bits(lane(&acc.ambient, j)), bits(t.ambient), "{conv:?} lane {j}");
+                    assert_eq!(bits(lane(&acc.diffuse, j)), bits(t.diffuse), "{conv:?} lane {j}");
+                    assert_eq!(bits(lane(&acc.specular, j)), bits(t.specular), "{conv:?} lane {j}");
+                }
+            }
+        }
+    }
+}
