@@ -253,8 +253,13 @@ impl<'a> Tracer<'a> {
                 acc.diffuse[a][j] = pt.out.terms.diffuse[a];
                 acc.specular[a][j] = pt.out.terms.specular[a];
             }
-            step[j] = self.world.offset_size(pt.hit.p);
             mat.set(j, &self.scene.materials[pt.hit.material as usize]);
+        }
+        let floor = self.world.offset_floor();
+        for j in 0..N {
+            // `World::offset_size`: OFFSET_REL·(max |p_a| + 1e-2·scale), max as glam's.
+            let big = |a: f32, b: f32| if a > b { a } else { b };
+            step[j] = crate::world::OFFSET_REL * (big(big(p[0][j].abs(), p[1][j].abs()), p[2][j].abs()) + floor);
         }
         let (mut lit_rays, mut blocked_rays) = ([0u32; N], [0u32; N]);
         // Lane j of the packet is point j's shadow ray; t_min stays 0.

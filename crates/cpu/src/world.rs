@@ -60,8 +60,9 @@ struct TriShading {
     /// Vertex normals (ZERO when flat).
     n: [Vec3; 3],
     material: u32,
-    /// ±1: flips the winding normal.
-    sign: f32,
+    /// The unit geometric normal: the winding normal, flipped where the object says so
+    /// (formed once here rather than at every hit).
+    ng: Vec3,
     light: u32,
 }
 
@@ -81,7 +82,7 @@ pub struct World {
 /// Relative size of ray-origin offsets: f32 positions carry ~1e-7 relative error, and a few
 /// operations compound it; 1e-5 of the coordinate magnitude stays clear of self-hits while
 /// being invisible at any scene scale (the test of scaled scenes checks both).
-const OFFSET_REL: f32 = 1e-5;
+pub(crate) const OFFSET_REL: f32 = 1e-5;
 
 impl World {
     pub fn new(scene: &Scene) -> World {
@@ -162,10 +163,12 @@ impl World {
                         next_light
                     };
                     for (i, t) in m.triangles.iter().enumerate() {
-                        tris.push(m.triangle(i));
+                        let v = m.triangle(i);
+                        tris.push(v);
                         let n = if m.normals.is_empty() { [Vec3::ZERO; 3] } else { t.map(|k| m.normals[k as usize]) };
                         let l = if emits(m.materials[i]) { light } else { NO_LIGHT };
-                        tri_shading.push(TriShading { n, material: m.materials[i], sign, light: l });
+                        let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * sign;
+                        tri_shading.push(TriShading { n, material: m.materials[i], ng, light: l });
                     }
                 }
             }
@@ -196,7 +199,13 @@ impl World {
     /// How far [`World::offset`] moves a point at `p` along its normal (scene units).
     #[inline(always)]
     pub fn offset_size(&self, p: Vec3) -> f32 {
-        OFFSET_REL * (p.abs().max_element() + 1e-2 * self.scale)
+        OFFSET_REL * (p.abs().max_element() + self.offset_floor())
+    }
+
+    /// The part of [`World::offset_size`] that does not depend on the point: 1e-2·scale.
+    #[inline(always)]
+    pub fn offset_floor(&self) -> f32 {
+        1e-2 * self.scale
     }
 
     /// Closest intersection with t in (t_min, t_max); `dir` must be unit length.
@@ -345,7 +354,7 @@ impl World {
     fn triangle_hit(&self, h: &TriHit) -> Hit {
         let v = &self.tris[h.prim as usize];
         let s = &self.tri_shading[h.prim as usize];
-        let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() * s.sign;
+        let ng = s.ng;
         let w = 1.0 - h.u - h.v;
         let ns = (s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v).normalize_or_zero();
         let ns = if ns == Vec3::ZERO {

@@ -68,6 +68,10 @@ fn lane<const N: usize>(v: &[[f32; N]; 3], j: usize) -> Vec3 {
 
 /// `acc[j] += `[`light_terms`](super::light_terms)`(m_j, conv, n_j, v_j, L_j, E_j, c_light, s_j)` for every lane j
 /// where `ls.has[j]`, bit for bit; other lanes are left as they are.
+///
+/// `acc` must hold no −0 (a sum begun at +0, as `Terms::default()` begins, never does): then
+/// adding +0 changes nothing, so lanes without a sample add +0 rather than branch, and the
+/// physical convention's +0 ambient term is not added at all.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn add_light_terms_lanes<const N: usize>(
@@ -104,10 +108,9 @@ pub fn add_light_terms_lanes<const N: usize>(
                     let ka = c_light[a] * k;
                     let diffuse = if lit { ka * (m.diffuse[a][j] * std::f32::consts::FRAC_1_PI) } else { 0.0 };
                     let specular = if lit { ka * m.specular[a][j] * f[j] } else { 0.0 };
-                    let has = ls.has[j];
-                    acc.ambient[a][j] = if has { acc.ambient[a][j] + 0.0 } else { acc.ambient[a][j] };
-                    acc.diffuse[a][j] = if has { acc.diffuse[a][j] + diffuse } else { acc.diffuse[a][j] };
-                    acc.specular[a][j] = if has { acc.specular[a][j] + specular } else { acc.specular[a][j] };
+                    // The ambient term gets +0 (no change, see above).
+                    acc.diffuse[a][j] += if ls.has[j] { diffuse } else { 0.0 };
+                    acc.specular[a][j] += if ls.has[j] { specular } else { 0.0 };
                 }
             }
         }
@@ -119,10 +122,9 @@ pub fn add_light_terms_lanes<const N: usize>(
                     let ambient = m.ambient[a][j] * e;
                     let diffuse = m.diffuse[a][j] * (e * sj * n_dot_l);
                     let specular = m.specular[a][j] * c_light[a] * (e * sj * f[j]);
-                    let has = ls.has[j];
-                    acc.ambient[a][j] = if has { acc.ambient[a][j] + ambient } else { acc.ambient[a][j] };
-                    acc.diffuse[a][j] = if has { acc.diffuse[a][j] + diffuse } else { acc.diffuse[a][j] };
-                    acc.specular[a][j] = if has { acc.specular[a][j] + specular } else { acc.specular[a][j] };
+                    acc.ambient[a][j] += if ls.has[j] { ambient } else { 0.0 };
+                    acc.diffuse[a][j] += if ls.has[j] { diffuse } else { 0.0 };
+                    acc.specular[a][j] += if ls.has[j] { specular } else { 0.0 };
                 }
             }
         }
