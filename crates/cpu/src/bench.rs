@@ -250,12 +250,14 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             rays.par_chunks(CHUNK)
                 .map(|c| {
                     let mut hits = 0;
-                    let mut out = [None; crate::accel::PACKET];
+                    let mut out = crate::world::HitLanes::default();
+                    let mut dirs = [Vec3::ZERO; crate::accel::PACKET];
                     for p in c.chunks(crate::accel::PACKET) {
-                        let dirs: Vec<Vec3> = p.iter().map(|r| r.dir).collect();
-                        let out = &mut out[..p.len()];
-                        world.intersect_packet(p[0].origin, &dirs, 0.0, f32::INFINITY, out);
-                        hits += out.iter().filter(|h| h.is_some()).count();
+                        for (d, r) in dirs.iter_mut().zip(p) {
+                            *d = r.dir;
+                        }
+                        world.intersect_lanes(p[0].origin, &dirs[..p.len()], 0.0, f32::INFINITY, &mut out);
+                        hits += out.hit.count_ones() as usize;
                     }
                     hits
                 })

@@ -23,8 +23,6 @@
 //!   C_light (E_j is its largest channel), so as for any coloured light the lecture's diffuse
 //!   term is not tinted by it, its specular term is.
 
-use std::mem::MaybeUninit;
-
 use glam::Vec3;
 use illum_core::light::PreparedLight;
 use illum_core::scene::Scene;
@@ -36,7 +34,7 @@ use crate::accel::RayPacket;
 use crate::layers::Layers;
 use crate::render::Integrator;
 use crate::sampling::{cosine_hemisphere, stratified_2d, Rng};
-use crate::world::{EmitterShape, Hit, World};
+use crate::world::{EmitterShape, Hit, HitLanes, World};
 
 pub struct Tracer<'a> {
     pub scene: &'a Scene,
@@ -70,6 +68,24 @@ struct Point<'h> {
     n: Vec3,
     v: Vec3,
     out: Shaded,
+}
+
+/// The shading points of a block struct of arrays (`[axis][lane]`), as [`Point`] holds them:
+/// position, normals turned to the viewer, V and material; `live` marks lanes with a point.
+struct PointLanes<const N: usize> {
+    live: [bool; N],
+    p: [[f32; N]; 3],
+    n: [[f32; N]; 3],
+    ng: [[f32; N]; 3],
+    v: [[f32; N]; 3],
+    mat: MaterialLanes<N>,
+}
+
+impl<const N: usize> Default for PointLanes<N> {
+    fn default() -> Self {
+        let lanes = [[0.0f32; N]; 3];
+        PointLanes { live: [false; N], p: lanes, n: lanes, ng: lanes, v: lanes, mat: MaterialLanes::default() }
+    }
 }
 
 impl Shaded {
@@ -238,38 +254,61 @@ impl<'a> Tracer<'a> {
         if self.lights.is_empty() {
             return;
         }
-        let live = pts.len();
-        // The points struct of arrays: position, shading and geometric normal, V, the size of
-        // the shadow-ray origin's step off the surface, material, and the terms so far.
-        let lanes = || [[0.0f32; N]; 3];
-        let (mut p, mut n, mut ng, mut v) = (lanes(), lanes(), lanes(), lanes());
-        let mut step = [0.0f32; N];
-        let mut mat = MaterialLanes::<N>::default();
+        // The points struct of arrays, and the terms so far.
+        let mut pl = PointLanes::<N>::default();
         let mut acc = TermLanes::<N>::default();
         for (j, pt) in pts.iter().enumerate() {
+            pl.live[j] = true;
             for a in 0..3 {
-                (p[a][j], n[a][j], ng[a][j], v[a][j]) = (pt.hit.p[a], pt.n[a], pt.ng[a], pt.v[a]);
+                (pl.p[a][j], pl.n[a][j], pl.ng[a][j], pl.v[a][j]) = (pt.hit.p[a], pt.n[a], pt.ng[a], pt.v[a]);
                 acc.ambient[a][j] = pt.out.terms.ambient[a];
                 acc.diffuse[a][j] = pt.out.terms.diffuse[a];
                 acc.specular[a][j] = pt.out.terms.specular[a];
             }
-            mat.set(j, &self.scene.materials[pt.hit.material as usize]);
+            pl.mat.set(j, &self.scene.materials[pt.hit.material as usize]);
         }
+        let (mut lit_rays, mut blocked_rays) = ([0u32; N], [0u32; N]);
+        self.direct_soa(&pl, &mut acc, &mut lit_rays, &mut blocked_rays, rays);
+        let lane = |x: &[[f32; N]; 3], j: usize| Vec3::new(x[0][j], x[1][j], x[2][j]);
+        for (j, pt) in pts.iter_mut().enumerate() {
+            pt.out.terms = Terms {
+                ambient: lane(&acc.ambient, j),
+                diffuse: lane(&acc.diffuse, j),
+                specular: lane(&acc.specular, j),
+            };
+            pt.out.shadow_rays += lit_rays[j];
+            pt.out.shadow_blocked += blocked_rays[j];
+        }
+    }
+
+    /// The lane work of [`Tracer::direct`]: every light's terms added to `acc` at the points
+    /// of `pl` where `pl.live`, with each lane's count of lights it faces (`lit_rays`) and of
+    /// those whose shadow ray is blocked.
+    #[inline(always)]
+    fn direct_soa<const N: usize>(
+        &self,
+        pl: &PointLanes<N>,
+        acc: &mut TermLanes<N>,
+        lit_rays: &mut [u32; N],
+        blocked_rays: &mut [u32; N],
+        rays: &mut u64,
+    ) {
+        let (p, n, ng, v) = (&pl.p, &pl.n, &pl.ng, &pl.v);
+        let mut step = [0.0f32; N];
         let floor = self.world.offset_floor();
         for j in 0..N {
             // `World::offset_size`: OFFSET_REL·(max |p_a| + 1e-2·scale), max as glam's.
             let big = |a: f32, b: f32| if a > b { a } else { b };
             step[j] = crate::world::OFFSET_REL * (big(big(p[0][j].abs(), p[1][j].abs()), p[2][j].abs()) + floor);
         }
-        let (mut lit_rays, mut blocked_rays) = ([0u32; N], [0u32; N]);
         // Lane j of the packet is point j's shadow ray; t_min stays 0.
-        let mut packet = RayPacket { len: live, ..Default::default() };
+        let mut packet = RayPacket { len: N, ..Default::default() };
         for light in &self.lights {
-            let mut ls = light.sample_lanes(&p);
+            let mut ls = light.sample_lanes(p);
             // Facing the light: N·L > 0 and E > 0 (S_i is then 1 unless a shadow ray is blocked).
             let mut faces = [false; N];
             for j in 0..N {
-                ls.has[j] &= j < live;
+                ls.has[j] &= pl.live[j];
                 let n_dot_l = (n[0][j] * ls.l[0][j] + n[1][j] * ls.l[1][j]) + n[2][j] * ls.l[2][j];
                 faces[j] = ls.has[j] && n_dot_l > 0.0 && ls.e[j] > 0.0;
             }
@@ -317,17 +356,7 @@ impl<'a> Tracer<'a> {
                 lit_rays[j] += u32::from(faces[j]);
                 blocked_rays[j] += u32::from(faces[j] && !seen);
             }
-            add_light_terms_lanes(&mat, self.convention, &n, &v, &ls, light.light.color, &s, &mut acc);
-        }
-        let lane = |x: &[[f32; N]; 3], j: usize| Vec3::new(x[0][j], x[1][j], x[2][j]);
-        for (j, pt) in pts.iter_mut().enumerate() {
-            pt.out.terms = Terms {
-                ambient: lane(&acc.ambient, j),
-                diffuse: lane(&acc.diffuse, j),
-                specular: lane(&acc.specular, j),
-            };
-            pt.out.shadow_rays += lit_rays[j];
-            pt.out.shadow_blocked += blocked_rays[j];
+            add_light_terms_lanes(&pl.mat, self.convention, n, v, &ls, light.light.color, &s, acc);
         }
     }
 
@@ -408,32 +437,138 @@ impl Integrator for Tracer<'_> {
         self.trace(origin, dir, 0, rng, rays)
     }
 
-    /// The block's camera rays as one packet ([`World::intersect_packet`], which finds
-    /// exactly the hits of ray-by-ray tracing), then each hit shaded as in `radiance`.
+    /// The block's camera rays as one packet ([`World::intersect_lanes`], which finds
+    /// exactly the hits of ray-by-ray tracing), then every hit shaded in lanes
+    /// ([`Tracer::shade_block`]), each pixel bit for bit what `radiance` gives for it.
     fn radiance_block(&self, origin: Vec3, dirs: &[Vec3], rngs: &mut [Rng], rays: &mut u64, out: &mut [Vec3]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            /// # Safety
+            /// The CPU must support AVX2.
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2(
+                t: &Tracer,
+                origin: Vec3,
+                dirs: &[Vec3],
+                rngs: &mut [Rng],
+                rays: &mut u64,
+                out: &mut [Vec3],
+            ) {
+                t.shade_block(origin, dirs, rngs, rays, out)
+            }
+            // SAFETY: the CPU supports AVX2.
+            return unsafe { avx2(self, origin, dirs, rngs, rays, out) };
+        }
+        self.shade_block(origin, dirs, rngs, rays, out)
+    }
+}
+
+impl Tracer<'_> {
+    /// [`Integrator::radiance_block`] in lanes: `shade_begin`, `direct` and `shade_end` of
+    /// every hit of the block at once, with the same operations lane by lane; the ambient
+    /// term's occlusion rays, area lights and mirrors (which draw from a pixel's stream or
+    /// recurse) point by point, as `shade` does them.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lane loops index several arrays by one lane
+    fn shade_block(&self, origin: Vec3, dirs: &[Vec3], rngs: &mut [Rng], rays: &mut u64, out: &mut [Vec3]) {
         const P: usize = crate::accel::PACKET;
-        let mut hits = [None; P];
-        let hits = &mut hits[..dirs.len()];
-        self.world.intersect_packet(origin, dirs, 0.0, f32::INFINITY, hits);
-        // The hits shaded together (their shadow rays in packets), each in the order of
-        // `shade`, so every pixel is what `radiance` gives for it.
-        let mut pts: [MaybeUninit<Point>; P] = [const { MaybeUninit::uninit() }; P];
-        let mut of = [usize::MAX; P];
-        let mut k = 0;
-        for (i, hit) in hits.iter().enumerate() {
-            out[i] = self.scene.render.background;
-            if let Some(hit) = hit {
-                pts[k].write(self.shade_begin(hit, dirs[i], &mut rngs[i], rays));
-                of[k] = i;
-                k += 1;
+        let k = dirs.len();
+        let mut hits = HitLanes::default();
+        self.world.intersect_lanes(origin, dirs, 0.0, f32::INFINITY, &mut hits);
+        let mut pl = PointLanes::<P>::default();
+        let mut acc = TermLanes::<P>::default();
+        let (mut emission, mut mirror) = ([[0.0f32; P]; 3], [[0.0f32; P]; 3]);
+        let mut dir = [[0.0f32; P]; 3];
+        for (i, d) in dirs.iter().enumerate() {
+            for a in 0..3 {
+                dir[a][i] = d[a];
             }
         }
-        // SAFETY: the first k points were written above.
-        let pts = unsafe { &mut *(&mut pts[..k] as *mut [MaybeUninit<Point>] as *mut [Point]) };
-        self.direct::<P>(pts, rays);
-        for (pt, &i) in pts.iter_mut().zip(&of) {
-            self.shade_end(pt, 0, &mut rngs[i], rays);
-            out[i] = pt.out.total();
+        // The materials: emission, and for the lights the material lanes; which points take
+        // the area-light and mirror path of `shade_end`.
+        let mut end = 0u32;
+        let mut m = hits.hit;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let mat = &self.scene.materials[hits.material[i] as usize];
+            if !self.lights.is_empty() {
+                pl.mat.set(i, mat);
+            }
+            pl.live[i] = true;
+            for a in 0..3 {
+                emission[a][i] = mat.emission[a];
+            }
+            let ends = !self.world.emitters.is_empty() || (mat.mirror != Vec3::ZERO && 0 < self.scene.render.max_depth);
+            end |= u32::from(ends) << i;
+        }
+        // `shade_begin`: V = −dir, both normals turned to the viewer, emission from the front.
+        for i in 0..P {
+            let v = [-dir[0][i], -dir[1][i], -dir[2][i]];
+            let front = (hits.ng[0][i] * v[0] + hits.ng[1][i] * v[1]) + hits.ng[2][i] * v[2] > 0.0;
+            for a in 0..3 {
+                pl.v[a][i] = v[a];
+                pl.p[a][i] = hits.p[a][i];
+                pl.ng[a][i] = if front { hits.ng[a][i] } else { -hits.ng[a][i] };
+                pl.n[a][i] = if front { hits.ns[a][i] } else { -hits.ns[a][i] };
+                emission[a][i] = if front { emission[a][i] } else { 0.0 };
+            }
+        }
+        let lane = |x: &[[f32; P]; 3], i: usize| Vec3::new(x[0][i], x[1][i], x[2][i]);
+        if self.e_a != Vec3::ZERO {
+            let mut m = hits.hit;
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let mat = &self.scene.materials[hits.material[i] as usize];
+                if mat.ambient != Vec3::ZERO {
+                    let a = self.occlusion(lane(&pl.p, i), lane(&pl.ng, i), lane(&pl.n, i), &mut rngs[i], rays);
+                    let term = Vec3::ZERO + ambient_term(mat, self.convention, self.e_a, self.scene.ambient.color, a);
+                    for c in 0..3 {
+                        acc.ambient[c][i] = term[c];
+                    }
+                }
+            }
+        }
+        if !self.lights.is_empty() {
+            let (mut lit, mut blocked) = ([0u32; P], [0u32; P]);
+            self.direct_soa(&pl, &mut acc, &mut lit, &mut blocked, rays);
+        }
+        // `shade_end`: area lights and mirrors point by point.
+        let mut m = end;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let mat = &self.scene.materials[hits.material[i] as usize];
+            {
+                let hit = hits.get(i);
+                let terms = Terms {
+                    ambient: lane(&acc.ambient, i),
+                    diffuse: lane(&acc.diffuse, i),
+                    specular: lane(&acc.specular, i),
+                };
+                let mut pt = Point {
+                    hit: &hit,
+                    ng: lane(&pl.ng, i),
+                    n: lane(&pl.n, i),
+                    v: lane(&pl.v, i),
+                    out: Shaded { terms, ..Default::default() },
+                };
+                self.area_and_mirror(&mut pt, mat, 0, &mut rngs[i], rays);
+                for a in 0..3 {
+                    (acc.ambient[a][i], acc.diffuse[a][i], acc.specular[a][i]) =
+                        (pt.out.terms.ambient[a], pt.out.terms.diffuse[a], pt.out.terms.specular[a]);
+                    mirror[a][i] = pt.out.mirror[a];
+                }
+            }
+        }
+        // `Shaded::total`: emission + ((ambient + diffuse) + specular) + mirror.
+        let bg = self.scene.render.background;
+        for (i, o) in out[..k].iter_mut().enumerate() {
+            let c: [f32; 3] = std::array::from_fn(|a| {
+                emission[a][i] + (acc.ambient[a][i] + acc.diffuse[a][i] + acc.specular[a][i]) + mirror[a][i]
+            });
+            *o = if pl.live[i] { Vec3::from_array(c) } else { bg };
         }
     }
 }

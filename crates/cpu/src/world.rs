@@ -54,6 +54,61 @@ struct Plane {
     material: u32,
 }
 
+/// The hits of a packet of rays struct of arrays ([`World::intersect_lanes`]): lane `i` holds
+/// the fields of a [`Hit`] where bit `i` of `hit` is set.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+pub struct HitLanes {
+    pub hit: u32,
+    pub t: [f32; PACKET],
+    pub p: [[f32; PACKET]; 3],
+    pub ng: [[f32; PACKET]; 3],
+    pub ns: [[f32; PACKET]; 3],
+    pub material: [u32; PACKET],
+    pub light: [u32; PACKET],
+}
+
+impl Default for HitLanes {
+    fn default() -> Self {
+        HitLanes {
+            hit: 0,
+            t: [0.0; PACKET],
+            p: [[0.0; PACKET]; 3],
+            ng: [[0.0; PACKET]; 3],
+            ns: [[0.0; PACKET]; 3],
+            material: [0; PACKET],
+            light: [NO_LIGHT; PACKET],
+        }
+    }
+}
+
+impl HitLanes {
+    /// Lane `i` := `h`.
+    #[inline(always)]
+    fn set(&mut self, i: usize, h: &Hit) {
+        self.hit |= 1 << i;
+        self.t[i] = h.t;
+        for a in 0..3 {
+            (self.p[a][i], self.ng[a][i], self.ns[a][i]) = (h.p[a], h.ng[a], h.ns[a]);
+        }
+        (self.material[i], self.light[i]) = (h.material, h.light);
+    }
+
+    /// The hit in lane `i` (set in `hit`).
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> Hit {
+        let v = |x: &[[f32; PACKET]; 3]| Vec3::new(x[0][i], x[1][i], x[2][i]);
+        Hit {
+            t: self.t[i],
+            p: v(&self.p),
+            ng: v(&self.ng),
+            ns: v(&self.ns),
+            material: self.material[i],
+            light: self.light[i],
+        }
+    }
+}
+
 /// Per-triangle data the shading needs, in BVH input order.
 #[derive(Debug, Clone, Copy)]
 struct TriShading {
@@ -220,24 +275,58 @@ impl World {
     }
 
     /// [`World::intersect`] for up to [`crate::accel::PACKET`] rays from one origin (camera
-    /// rays of a pixel block), traced through the BVH together; `out[i]` is exactly what
-    /// `intersect(origin, dirs[i], t_min, t_max)` returns.
-    pub fn intersect_packet(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, out: &mut [Option<Hit>]) {
-        assert!(dirs.len() <= PACKET && out.len() == dirs.len(), "World::intersect_packet");
+    /// rays of a pixel block), traced through the BVH together, the hits struct of arrays:
+    /// lane `i` holds exactly the fields of `intersect(origin, dirs[i], t_min, t_max)`'s hit,
+    /// where bit `i` of `hits.hit` is set. For an engine that shades a block's hits lane by
+    /// lane.
+    #[allow(clippy::needless_range_loop)] // lanes indexed in step with the ray packet's
+    pub fn intersect_lanes(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, hits: &mut HitLanes) {
+        assert!(dirs.len() <= PACKET, "World::intersect_lanes");
         let mut rays = RayPacket::default();
         for (i, d) in dirs.iter().enumerate() {
             rays.set(i, origin, *d, t_min, t_max);
         }
         rays.len = dirs.len();
-        out.fill(None);
+        hits.hit = 0;
         let mut t_hi = [t_max; PACKET];
-        self.intersect_analytic_packet(&rays, &mut t_hi, out);
+        // The analytic shapes in `intersect_analytic`'s order, each closer hit replacing the
+        // lane's; spheres and planes ray by ray, quads four rays at a time.
+        if !self.spheres.is_empty() {
+            for i in 0..rays.len {
+                let mut h = None;
+                self.closest_sphere(rays.origin(i), rays.dir(i), t_min, &mut t_hi[i], &mut h);
+                if let Some(h) = h {
+                    hits.set(i, &h);
+                }
+            }
+        }
+        for q in &self.quads {
+            for g in 0..rays.len.div_ceil(4) {
+                let (mut m, t, pt) = quad_lanes(q, &rays, g, &t_hi);
+                while m != 0 {
+                    let k = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let i = 4 * g + k;
+                    t_hi[i] = t[k];
+                    hits.set(i, &q.hit(t[k], Vec3::new(pt[0][k], pt[1][k], pt[2][k])));
+                }
+            }
+        }
+        if !self.planes.is_empty() {
+            for i in 0..rays.len {
+                let mut h = None;
+                self.closest_plane(rays.origin(i), rays.dir(i), t_min, &mut t_hi[i], &mut h);
+                if let Some(h) = h {
+                    hits.set(i, &h);
+                }
+            }
+        }
         rays.t_max = t_hi;
         let mut tri = [None; PACKET];
         self.bvh.intersect_rays(&rays, &mut tri);
-        for (o, h) in out.iter_mut().zip(&tri) {
+        for (i, h) in tri.iter().enumerate() {
             if let Some(h) = h {
-                *o = Some(self.triangle_hit(h));
+                hits.set(i, &self.triangle_hit(h));
             }
         }
     }
@@ -292,34 +381,6 @@ impl World {
         }
         self.closest_plane(origin, dir, t_min, &mut best_t, &mut hit);
         (best_t, hit)
-    }
-
-    /// The analytic shapes for the rays of a packet, as [`World::intersect_analytic`] ray by
-    /// ray: `t_hi[i]` and `out[i]` for lane `i` (quads four rays at a time, [`quad_lanes`]).
-    #[inline(always)]
-    fn intersect_analytic_packet(&self, p: &RayPacket, t_hi: &mut [f32; PACKET], out: &mut [Option<Hit>]) {
-        if !self.spheres.is_empty() {
-            for i in 0..p.len {
-                self.closest_sphere(p.origin(i), p.dir(i), p.t_min[i], &mut t_hi[i], &mut out[i]);
-            }
-        }
-        for q in &self.quads {
-            for g in 0..p.len.div_ceil(4) {
-                let (mut m, t, pt) = quad_lanes(q, p, g, t_hi);
-                while m != 0 {
-                    let k = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    let i = 4 * g + k;
-                    t_hi[i] = t[k];
-                    out[i] = Some(q.hit(t[k], Vec3::new(pt[0][k], pt[1][k], pt[2][k])));
-                }
-            }
-        }
-        if !self.planes.is_empty() {
-            for i in 0..p.len {
-                self.closest_plane(p.origin(i), p.dir(i), p.t_min[i], &mut t_hi[i], &mut out[i]);
-            }
-        }
     }
 
     #[inline(always)]

@@ -115,3 +115,50 @@ fn packets_equal_one_ray_at_a_time_with_shadows_off_and_with_ambient_occlusion()
     s.ambient.occlusion_samples = 4;
     assert_packets_change_nothing("ambient occlusion", &s);
 }
+
+/// `World::intersect_lanes` holds, lane by lane, exactly the hit `World::intersect` finds for
+/// that ray alone (every field's bits), and no hit where it finds none: blocks of camera rays
+/// over the mesh scene (triangles, a quad, a sphere) and the built-in scenes.
+#[test]
+fn lane_hits_equal_one_ray_at_a_time() {
+    let mut scenes = vec![("mesh".to_string(), mesh_scene(Convention::Physical))];
+    for name in illum_core::demo::names() {
+        let mut s = illum_core::demo::load(name).unwrap();
+        (s.render.width, s.render.height) = (64, 48);
+        scenes.push((name.to_string(), s));
+    }
+    let mut misses = 0;
+    for (name, s) in scenes {
+        let world = World::new(&s);
+        let frame = s.camera.frame(s.render.width, s.render.height);
+        let dirs: Vec<Vec3> = (0..s.render.height)
+            .flat_map(|y| (0..s.render.width).map(move |x| (x, y)))
+            .map(|(x, y)| frame.direction(x as f32 + 0.5, y as f32 + 0.5))
+            .collect();
+        let (mut hit, mut missed) = (0, 0);
+        for (b, block) in dirs.chunks(illum_cpu::accel::PACKET - (dirs.len() / 7) % 5).enumerate() {
+            let mut lanes = illum_cpu::world::HitLanes::default();
+            world.intersect_lanes(frame.origin, block, 0.0, f32::INFINITY, &mut lanes);
+            for (i, d) in block.iter().enumerate() {
+                let one = world.intersect(frame.origin, *d, 0.0, f32::INFINITY);
+                assert_eq!(lanes.hit >> i & 1 != 0, one.is_some(), "{name}: block {b} lane {i}");
+                let Some(h) = one else {
+                    missed += 1;
+                    continue;
+                };
+                hit += 1;
+                let g = lanes.get(i);
+                let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+                assert_eq!(
+                    (g.t.to_bits(), bits(g.p), bits(g.ng), bits(g.ns), g.material, g.light),
+                    (h.t.to_bits(), bits(h.p), bits(h.ng), bits(h.ns), h.material, h.light),
+                    "{name}: block {b} lane {i}"
+                );
+            }
+            assert_eq!(lanes.hit >> block.len(), 0, "{name}: lanes past the block");
+        }
+        assert!(hit > 100, "{name}: {hit} hits");
+        misses += missed;
+    }
+    assert!(misses > 100, "{misses} misses in all");
+}
