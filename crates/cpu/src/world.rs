@@ -2,7 +2,7 @@
 //! analytic shapes (spheres, quads, planes) tested exactly; and the area lights (emitters):
 //! every sphere, quad or mesh whose material has emission > 0.
 
-use glam::{Vec2, Vec3, Vec4};
+use glam::{Vec2, Vec3};
 use illum_core::scene::{Scene, Shape};
 
 use crate::accel::{Bvh, Ray, RayPacket, TriHit, PACKET};
@@ -280,6 +280,7 @@ impl World {
     /// where bit `i` of `hits.hit` is set. For an engine that shades a block's hits lane by
     /// lane.
     #[allow(clippy::needless_range_loop)] // lanes indexed in step with the ray packet's
+    #[inline(always)]
     pub fn intersect_lanes(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, hits: &mut HitLanes) {
         assert!(dirs.len() <= PACKET, "World::intersect_lanes");
         let mut rays = RayPacket::default();
@@ -300,16 +301,14 @@ impl World {
                 }
             }
         }
+        let (mut t, mut pt) = ([0.0f32; PACKET], [[0.0f32; PACKET]; 3]);
         for q in &self.quads {
-            for g in 0..rays.len.div_ceil(4) {
-                let (mut m, t, pt) = quad_lanes(q, &rays, g, &t_hi);
-                while m != 0 {
-                    let k = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    let i = 4 * g + k;
-                    t_hi[i] = t[k];
-                    hits.set(i, &q.hit(t[k], Vec3::new(pt[0][k], pt[1][k], pt[2][k])));
-                }
+            let mut m = quad_all(q, &rays, &t_hi, &mut t, &mut pt);
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                t_hi[i] = t[i];
+                hits.set(i, &q.hit(t[i], Vec3::new(pt[0][i], pt[1][i], pt[2][i])));
             }
         }
         if !self.planes.is_empty() {
@@ -341,6 +340,7 @@ impl World {
 
     /// [`World::occluded_packet`] of the lanes in `active` (all below `rays.len`); other
     /// lanes' bits are 0.
+    #[inline(always)]
     pub fn occluded_lanes(&self, rays: &RayPacket, active: u32) -> u32 {
         let mut blocked = 0u32;
         if !(self.spheres.is_empty() && self.planes.is_empty()) {
@@ -353,12 +353,9 @@ impl World {
                 blocked |= u32::from(hit) << i;
             }
         }
+        let (mut t, mut pt) = ([0.0f32; PACKET], [[0.0f32; PACKET]; 3]);
         for q in &self.quads {
-            for g in 0..rays.len.div_ceil(4) {
-                if active >> (4 * g) & 0xF != 0 {
-                    blocked |= quad_lanes(q, rays, g, &rays.t_max).0 << (4 * g);
-                }
-            }
+            blocked |= quad_all(q, rays, &rays.t_max, &mut t, &mut pt);
         }
         blocked &= active;
         if blocked == active {
@@ -656,32 +653,40 @@ fn intersect_sphere(c: Vec3, r: f32, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -
     }
 }
 
-/// [`intersect_quad`] for the rays in lanes `4g..4g + 4` of a packet, each on
-/// `(t_min, t_hi[i])`: the lanes hit (bit k: lane 4g + k), their `t` and hit points
-/// (`[axis][k]`), by exactly `intersect_quad`'s operations lane by lane (glam's dot and cross
-/// written out in its order), so the same answers.
+/// [`intersect_quad`] for every lane `i` of a packet on `(t_min, t_hi[i])`, in one loop over
+/// the lanes that a compiler runs several to an instruction (eight under AVX2): the lanes hit
+/// (bit `i`; lanes past `p.len` never), their `t` and hit points (`[axis][i]`), by exactly
+/// `intersect_quad`'s operations lane by lane (glam's dot and cross written out in its order).
 #[inline(always)]
-fn quad_lanes(q: &Quad, p: &RayPacket, g: usize, t_hi: &[f32; PACKET]) -> (u32, [f32; 4], [[f32; 4]; 3]) {
-    let r = 4 * g..4 * g + 4;
-    let lane = |v: &[f32; PACKET]| Vec4::from_slice(&v[r.clone()]);
-    let (o, d) = (p.org.each_ref().map(lane), p.dir.each_ref().map(lane));
-    let sp = |v: Vec3| [Vec4::splat(v.x), Vec4::splat(v.y), Vec4::splat(v.z)];
-    let dot = |a: [Vec4; 3], b: [Vec4; 3]| (a[0] * b[0]) + (a[1] * b[1]) + (a[2] * b[2]);
-    let cross =
-        |a: [Vec4; 3], b: [Vec4; 3]| [a[1] * b[2] - b[1] * a[2], a[2] * b[0] - b[2] * a[0], a[0] * b[1] - b[0] * a[1]];
-    let (n, corner) = (sp(q.n_scaled), sp(q.corner));
-    let denom = dot(d, n);
-    let to_corner = [corner[0] - o[0], corner[1] - o[1], corner[2] - o[2]];
-    let t = dot(to_corner, n) / denom;
-    let in_range = t.cmpgt(lane(&p.t_min)) & t.cmplt(lane(t_hi));
-    let pt = [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
-    let w = [pt[0] - corner[0], pt[1] - corner[1], pt[2] - corner[2]];
-    let s = dot(cross(w, sp(q.edge2)), n);
-    let u = dot(cross(sp(q.edge1), w), n);
-    let unit = |x: Vec4| Vec4::ZERO.cmple(x) & x.cmple(Vec4::ONE);
-    let hit = denom.cmpne(Vec4::ZERO) & in_range & unit(s) & unit(u);
-    let valid = if p.len >= 4 * g + 4 { 0xF } else { (1u32 << (p.len - 4 * g)) - 1 };
-    (hit.bitmask() & valid, t.to_array(), pt.map(|v| v.to_array()))
+#[allow(clippy::needless_range_loop)] // lanes of several arrays in step
+fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET], pt: &mut [[f32; PACKET]; 3]) -> u32 {
+    let (n, c, e1, e2) = (q.n_scaled, q.corner, q.edge1, q.edge2);
+    let mut hit = [false; PACKET];
+    for j in 0..PACKET {
+        let o = [p.org[0][j], p.org[1][j], p.org[2][j]];
+        let d = [p.dir[0][j], p.dir[1][j], p.dir[2][j]];
+        let denom = (d[0] * n.x + d[1] * n.y) + d[2] * n.z;
+        let to_corner = [c.x - o[0], c.y - o[1], c.z - o[2]];
+        let tj = ((to_corner[0] * n.x + to_corner[1] * n.y) + to_corner[2] * n.z) / denom;
+        let in_range = tj > p.t_min[j] && tj < t_hi[j];
+        let x = [o[0] + d[0] * tj, o[1] + d[1] * tj, o[2] + d[2] * tj];
+        let w = [x[0] - c.x, x[1] - c.y, x[2] - c.z];
+        // s = (w × e2)·n, u = (e1 × w)·n
+        let wxe = [w[1] * e2.z - e2.y * w[2], w[2] * e2.x - e2.z * w[0], w[0] * e2.y - e2.x * w[1]];
+        let exw = [e1.y * w[2] - w[1] * e1.z, e1.z * w[0] - w[2] * e1.x, e1.x * w[1] - w[0] * e1.y];
+        let s = (wxe[0] * n.x + wxe[1] * n.y) + wxe[2] * n.z;
+        let u = (exw[0] * n.x + exw[1] * n.y) + exw[2] * n.z;
+        hit[j] = denom != 0.0 && in_range && (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&u);
+        t[j] = tj;
+        for a in 0..3 {
+            pt[a][j] = x[a];
+        }
+    }
+    let mut m = 0u32;
+    for (j, &h) in hit.iter().enumerate() {
+        m |= u32::from(h) << j;
+    }
+    m & if p.len == 0 { 0 } else { u32::MAX >> (32 - p.len) }
 }
 
 impl Quad {
