@@ -84,11 +84,21 @@ pub fn add_light_terms_lanes<const N: usize>(
     s: &[f32; N],
     acc: &mut TermLanes<N>,
 ) {
-    // The specular factor: f_s without ρs (physical) or spec_i (lecture); 0 for Lambert,
-    // whose `specular_f` and `specular_lobe` are 0.
+    // Where the physical terms are added at all (`light_terms` returns zeros elsewhere).
+    let mut lit = [false; N];
+    for j in 0..N {
+        let n_dot_l = ((n[0][j] * ls.l[0][j] + n[1][j] * ls.l[1][j]) + n[2][j] * ls.l[2][j]).max(0.0);
+        lit[j] = ls.has[j] && !(n_dot_l <= 0.0 || ls.e[j] <= 0.0 || s[j] <= 0.0);
+    }
+    // The specular factor: f_s without ρs (physical, needed only where lit) or spec_i
+    // (lecture); 0 for Lambert, whose `specular_f` and `specular_lobe` are 0.
     let mut f = [0.0f32; N];
     for j in 0..N {
-        if ls.has[j] && m.model[j] != Model::Lambert {
+        let needed = match conv {
+            Convention::Physical => lit[j],
+            Convention::Lecture => ls.has[j],
+        };
+        if needed && m.model[j] != Model::Lambert {
             let (nj, lj, vj) = (lane(n, j), lane(&ls.l, j), lane(v, j));
             f[j] = match conv {
                 Convention::Physical => specular_f(m.model[j], nj, lj, vj, m.shininess[j]),
@@ -101,16 +111,13 @@ pub fn add_light_terms_lanes<const N: usize>(
             for j in 0..N {
                 let (e, sj) = (ls.e[j], s[j]);
                 let n_dot_l = ((n[0][j] * ls.l[0][j] + n[1][j] * ls.l[1][j]) + n[2][j] * ls.l[2][j]).max(0.0);
-                // Where light_terms returns Terms::default(), zeros are added.
-                let lit = !(n_dot_l <= 0.0 || e <= 0.0 || sj <= 0.0);
                 let k = sj * e * n_dot_l;
                 for a in 0..3 {
+                    // Where light_terms returns Terms::default(), or there is no sample, +0 is
+                    // added (no change, see above); so it is to the ambient term always.
                     let ka = c_light[a] * k;
-                    let diffuse = if lit { ka * (m.diffuse[a][j] * std::f32::consts::FRAC_1_PI) } else { 0.0 };
-                    let specular = if lit { ka * m.specular[a][j] * f[j] } else { 0.0 };
-                    // The ambient term gets +0 (no change, see above).
-                    acc.diffuse[a][j] += if ls.has[j] { diffuse } else { 0.0 };
-                    acc.specular[a][j] += if ls.has[j] { specular } else { 0.0 };
+                    acc.diffuse[a][j] += if lit[j] { ka * (m.diffuse[a][j] * std::f32::consts::FRAC_1_PI) } else { 0.0 };
+                    acc.specular[a][j] += if lit[j] { ka * m.specular[a][j] * f[j] } else { 0.0 };
                 }
             }
         }
