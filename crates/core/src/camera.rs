@@ -57,16 +57,16 @@ impl CameraFrame {
         (self.forward + u * self.right + v * self.up).normalize()
     }
 
-    /// [`CameraFrame::direction`] through the points (x_j, y), lane by lane in the same
-    /// operation order (bit for bit), for a frame loop that forms a row of a pixel block's
-    /// rays at once: `out[axis][j]`.
+    /// [`CameraFrame::direction`] through the points (x_j, y_j), lane by lane in the same
+    /// operation order (bit for bit), for a frame loop that forms a pixel block's rays at
+    /// once: `out[axis][j]`.
     #[inline(always)]
-    pub fn direction_lanes<const N: usize>(&self, x: &[f32; N], y: f32) -> [[f32; N]; 3] {
+    pub fn direction_lanes<const N: usize>(&self, x: &[f32; N], y: &[f32; N]) -> [[f32; N]; 3] {
         let (w, h) = (self.width as f32, self.height as f32);
-        let v = (1.0 - y / h * 2.0) * self.tan_half;
         let mut d = [[0.0f32; N]; 3];
         for j in 0..N {
             let u = (x[j] / w * 2.0 - 1.0) * self.tan_half * w / h;
+            let v = (1.0 - y[j] / h * 2.0) * self.tan_half;
             let c: [f32; 3] = std::array::from_fn(|a| self.forward[a] + u * self.right[a] + v * self.up[a]);
             let recip = 1.0 / ((c[0] * c[0] + c[1] * c[1]) + c[2] * c[2]).sqrt();
             for a in 0..3 {
@@ -120,8 +120,9 @@ mod tests {
         for y in [0.5, 17.25, 359.5, 719.5] {
             for x0 in [0.0f32, 8.0, 640.0, 1272.0, 3.3] {
                 let xs: [f32; 8] = std::array::from_fn(|j| x0 + j as f32 + 0.5);
-                let d = f.direction_lanes(&xs, y);
-                for (j, &x) in xs.iter().enumerate() {
+                let ys: [f32; 8] = std::array::from_fn(|j| y + (j / 3) as f32);
+                let d = f.direction_lanes(&xs, &ys);
+                for (j, (&x, &y)) in xs.iter().zip(&ys).enumerate() {
                     let one = f.direction(x, y);
                     assert_eq!(
                         [d[0][j], d[1][j], d[2][j]].map(f32::to_bits),

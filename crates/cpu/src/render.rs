@@ -236,8 +236,38 @@ where
     // allocation per packet).
     let mut slot = [0usize; P];
     let mut dirs = [Vec3::Z; P];
-    let mut rngs: [Rng; P] = std::array::from_fn(|_| Rng::new(0, 0, 0));
+    let mut rngs: [Rng; P] = std::array::from_fn(|_| unused.clone());
     let mut out = [T::default(); P];
+    if spp == 1 {
+        // One sample per pixel, exactly at the centres: a block is one packet, its directions
+        // formed at once.
+        for by in (y0..y1).step_by(BLOCK_H as usize) {
+            for bx in (x0..x1).step_by(BLOCK_W as usize) {
+                if cancelled() {
+                    return None;
+                }
+                let d = block_directions(frame, bx, by);
+                let mut n = 0;
+                for y in by..(by + BLOCK_H).min(y1) {
+                    for x in bx..(bx + BLOCK_W).min(x1) {
+                        let j = ((y - by) * BLOCK_W + (x - bx)) as usize;
+                        dirs[n] = Vec3::new(d[0][j], d[1][j], d[2][j]);
+                        if seeded {
+                            rngs[n] = Rng::new(scene.render.seed, y as u64 * w as u64 + x as u64, 0);
+                        }
+                        slot[n] = ((y - y0) * tw + (x - x0)) as usize;
+                        n += 1;
+                    }
+                }
+                *rays += n as u64;
+                sample(frame.origin, &dirs[..n], &mut rngs[..n], rays, &mut out[..n]);
+                for (&k, v) in slot[..n].iter().zip(&out[..n]) {
+                    sums[k] += *v;
+                }
+            }
+        }
+        return Some(sums);
+    }
     let mut n = 0usize;
     let mut flush =
         |n: &mut usize, slot: &[usize; P], dirs: &[Vec3; P], rngs: &mut [Rng; P], sums: &mut [T], rays: &mut u64| {
@@ -254,25 +284,15 @@ where
                 return None;
             }
             for y in by..(by + BLOCK_H).min(y1) {
-                // One sample per pixel: exactly the pixel centres, the row's directions at once.
-                let centres = (spp == 1).then(|| row_directions(frame, bx, y));
                 for x in bx..(bx + BLOCK_W).min(x1) {
                     let pixel = y as u64 * w as u64 + x as u64;
                     for s in 0..spp {
-                        if let Some(d) = &centres {
-                            let j = (x - bx) as usize;
-                            dirs[n] = Vec3::new(d[0][j], d[1][j], d[2][j]);
-                            if seeded {
-                                rngs[n] = Rng::new(scene.render.seed, pixel, s as u64);
-                            }
-                        } else {
-                            let mut rng =
-                                if seeded { Rng::new(scene.render.seed, pixel, s as u64) } else { unused.clone() };
-                            let seed = crate::sampling::mix64(pixel ^ scene.render.seed) as u32;
-                            let off = stratified_2d(s, spp, seed, &mut rng);
-                            dirs[n] = frame.direction(x as f32 + off.x, y as f32 + off.y);
-                            rngs[n] = rng;
-                        }
+                        let mut rng =
+                            if seeded { Rng::new(scene.render.seed, pixel, s as u64) } else { unused.clone() };
+                        let seed = crate::sampling::mix64(pixel ^ scene.render.seed) as u32;
+                        let off = stratified_2d(s, spp, seed, &mut rng);
+                        dirs[n] = frame.direction(x as f32 + off.x, y as f32 + off.y);
+                        rngs[n] = rng;
                         slot[n] = ((y - y0) * tw + (x - x0)) as usize;
                         n += 1;
                         if n == P {
@@ -290,27 +310,30 @@ where
     Some(sums.into_iter().map(|s| s * inv).collect())
 }
 
-/// The camera directions through the centres of the BLOCK_W pixels (x0 + j, y) of a block
-/// row, `[axis][j]`: [`CameraFrame::direction`] at (x0 + j + 0.5, y + 0.5) bit for bit
-/// ([`CameraFrame::direction_lanes`]), eight square roots and divisions to an instruction
-/// where the CPU has AVX2.
+/// The camera directions through the centres of the pixels of the block at (x0, y0), lane
+/// `r·BLOCK_W + c` for pixel (x0 + c, y0 + r), `[axis][lane]`: [`CameraFrame::direction`] at
+/// the pixel centre bit for bit ([`CameraFrame::direction_lanes`]), eight square roots and
+/// divisions to an instruction where the CPU has AVX2.
 #[inline(always)]
-fn row_directions(frame: &CameraFrame, x0: u32, y: u32) -> [[f32; BLOCK_W as usize]; 3] {
-    let xs: [f32; BLOCK_W as usize] = std::array::from_fn(|j| (x0 + j as u32) as f32 + 0.5);
-    let y = y as f32 + 0.5;
+fn block_directions(frame: &CameraFrame, x0: u32, y0: u32) -> [[f32; PACKET]; 3] {
+    let xs: [f32; PACKET] = std::array::from_fn(|j| (x0 + j as u32 % BLOCK_W) as f32 + 0.5);
+    let ys: [f32; PACKET] = std::array::from_fn(|j| (y0 + j as u32 / BLOCK_W) as f32 + 0.5);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         /// # Safety
         /// The CPU must support AVX2.
         #[target_feature(enable = "avx2")]
-        unsafe fn avx2(frame: &CameraFrame, xs: &[f32; BLOCK_W as usize], y: f32) -> [[f32; BLOCK_W as usize]; 3] {
-            frame.direction_lanes(xs, y)
+        unsafe fn avx2(frame: &CameraFrame, xs: &[f32; PACKET], ys: &[f32; PACKET]) -> [[f32; PACKET]; 3] {
+            frame.direction_lanes(xs, ys)
         }
         // SAFETY: the CPU supports AVX2.
-        return unsafe { avx2(frame, &xs, y) };
+        return unsafe { avx2(frame, &xs, &ys) };
     }
-    frame.direction_lanes(&xs, y)
+    frame.direction_lanes(&xs, &ys)
 }
+
+const PACKET: usize = crate::accel::PACKET;
+const _: () = assert!((BLOCK_W * BLOCK_H) as usize == PACKET, "a block of camera rays is one packet");
 
 /// Bytes the CPU frame loop needs for a W×H frame: the tile results and the image (f32 RGB
 /// each) and the 8-bit copy a PNG writer makes.

@@ -116,7 +116,8 @@ pub fn add_light_terms_lanes<const N: usize>(
                     // Where light_terms returns Terms::default(), or there is no sample, +0 is
                     // added (no change, see above); so it is to the ambient term always.
                     let ka = c_light[a] * k;
-                    acc.diffuse[a][j] += if lit[j] { ka * (m.diffuse[a][j] * std::f32::consts::FRAC_1_PI) } else { 0.0 };
+                    acc.diffuse[a][j] +=
+                        if lit[j] { ka * (m.diffuse[a][j] * std::f32::consts::FRAC_1_PI) } else { 0.0 };
                     acc.specular[a][j] += if lit[j] { ka * m.specular[a][j] * f[j] } else { 0.0 };
                 }
             }
