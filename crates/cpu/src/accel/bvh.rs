@@ -160,8 +160,8 @@ pub const PACKET: usize = 32;
 /// Per-ray state of a packet ([`Bvh::intersect_packet`], [`Bvh::occluded_packet`]): each
 /// ray's own test constants, and the slab-test constants struct-of-arrays (one lane a ray) for
 /// testing one child box against all the packet's rays at once. Lanes outside `valid` are
-/// uninitialised in `rs`/`tr` and miss every box in the lanes (`t_min = +inf`,
-/// `t_max = -inf`).
+/// uninitialised in `rs`/`tr` (or hold an earlier packet's rays) and are never read but
+/// masked off.
 struct Packet {
     rs: [MaybeUninit<RaySpace>; PACKET],
     tr: [MaybeUninit<TravRay>; PACKET],
@@ -175,6 +175,24 @@ struct Packet {
     /// Least `t_min` and greatest `t_max` of its rays (as set up; conservative for the bound).
     t_min_lo: f32,
     t_max_hi: f32,
+}
+
+/// Runs `f` with this thread's packet, emptied ([`Packet::clear`]). A packet is kilobytes:
+/// one kept per thread, rather than one written out afresh per packet of rays (a copy that
+/// cost 2–4 % of a frame).
+#[inline(always)]
+fn with_packet<R>(f: impl FnOnce(&mut Packet) -> R) -> R {
+    thread_local! {
+        static PACKET_STATE: std::cell::RefCell<Box<Packet>> = std::cell::RefCell::new(Box::new(Packet::EMPTY));
+    }
+    PACKET_STATE.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut p) => {
+            p.clear();
+            f(&mut p)
+        }
+        // Not reached (no traversal starts another), but a nested use would get its own.
+        Err(_) => f(&mut Box::new(Packet::EMPTY)),
+    })
 }
 
 /// [`TravRay`]'s slab-test constants for the rays of a packet, struct-of-arrays.
@@ -288,6 +306,15 @@ impl Packet {
         t_min_lo: f32::INFINITY,
         t_max_hi: f32::NEG_INFINITY,
     };
+
+    /// No rays. Lanes keep what earlier packets wrote: every read of a lane is of a ray in
+    /// `valid` (set up afresh) or masked by `valid`.
+    #[inline(always)]
+    fn clear(&mut self) {
+        self.valid = 0;
+        self.ia = None;
+        (self.t_min_lo, self.t_max_hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    }
 
     /// The bundle bound of the rays in `valid`, which share the direction signs `sign` (bit
     /// a: axis a negative) and need no NaN guard, and their interval bounds.
@@ -499,33 +526,34 @@ impl Bvh {
             return;
         }
         // Camera rays of a block share their origin and mostly their signs: one bundle.
-        let mut p = Packet::EMPTY;
-        let (guard, _) = self.set_up_packet(rays, enter, &mut p);
-        if p.valid == 0 {
-            return;
-        }
-        // The NaN guard is a no-op on rays that don't need it, so one packet-wide choice
-        // changes no result.
-        let mut best = [None; PACKET];
-        match (isa, guard) {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
-            (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe {
-                self.packet_avx2::<false>(&mut p, &mut best)
-            },
-            #[cfg(target_arch = "x86_64")]
-            (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe {
-                self.packet_avx2::<true>(&mut p, &mut best)
-            },
-            (_, false) => self.packet_baseline::<false>(&mut p, &mut best),
-            (_, true) => self.packet_baseline::<true>(&mut p, &mut best),
-        }
-        for (o, b) in out.iter_mut().zip(best) {
-            *o = b.map(|(slot, h)| {
-                let prim = self.blocks[slot as usize / 4].prim[slot as usize % 4];
-                TriHit { t: h.t, prim, u: h.u, v: h.v }
-            });
-        }
+        with_packet(|p| {
+            let (guard, _) = self.set_up_packet(rays, enter, p);
+            if p.valid == 0 {
+                return;
+            }
+            // The NaN guard is a no-op on rays that don't need it, so one packet-wide choice
+            // changes no result.
+            let mut best = [None; PACKET];
+            match (isa, guard) {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
+                (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe {
+                    self.packet_avx2::<false>(p, &mut best)
+                },
+                #[cfg(target_arch = "x86_64")]
+                (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe {
+                    self.packet_avx2::<true>(p, &mut best)
+                },
+                (_, false) => self.packet_baseline::<false>(p, &mut best),
+                (_, true) => self.packet_baseline::<true>(p, &mut best),
+            }
+            for (o, b) in out.iter_mut().zip(best) {
+                *o = b.map(|(slot, h)| {
+                    let prim = self.blocks[slot as usize / 4].prim[slot as usize % 4];
+                    TriHit { t: h.t, prim, u: h.u, v: h.v }
+                });
+            }
+        })
     }
 
     /// Occlusion of the rays of `rays` in `active` (bit `i`: lane `i`) traced together: bit
@@ -550,37 +578,38 @@ impl Bvh {
         if enter == 0 {
             return 0;
         }
-        let mut p = Packet::EMPTY;
-        let (guard, by_sign) = self.set_up_packet(rays, enter, &mut p);
-        if p.valid == 0 {
-            return 0;
-        }
-        if p.ia.is_some() {
-            return self.occ_dispatch(isa, guard, &p);
-        }
-        // Rays of mixed direction signs: each group that shares signs goes down the tree as one
-        // packet with its bundle bound (ambient-occlusion rays of one point fall into the
-        // octants of their hemisphere); rays of groups too small for the bound, and every ray
-        // where some needs the NaN guard, go together with per-ray tests.
-        let all = p.valid;
-        let (mut rest, mut hit) = (0u32, 0u32);
-        for (sign, &group) in by_sign.iter().enumerate() {
-            if group.count_ones() < IA_MIN_RAYS || guard {
-                rest |= group;
-                continue;
+        with_packet(|p| {
+            let (guard, by_sign) = self.set_up_packet(rays, enter, p);
+            if p.valid == 0 {
+                return 0;
             }
-            p.valid = group;
-            p.set_bundle(sign as u32);
-            hit |= self.occ_dispatch(isa, guard, &p);
-        }
-        if rest != 0 {
-            p.valid = rest;
-            p.ia = None;
-            let (lo, hi) = p.lanes.t_bounds(rest);
-            (p.t_min_lo, p.t_max_hi) = (lo, hi);
-            hit |= self.occ_dispatch(isa, guard, &p);
-        }
-        hit & all
+            if p.ia.is_some() {
+                return self.occ_dispatch(isa, guard, p);
+            }
+            // Rays of mixed direction signs: each group that shares signs goes down the tree as one
+            // packet with its bundle bound (ambient-occlusion rays of one point fall into the
+            // octants of their hemisphere); rays of groups too small for the bound, and every ray
+            // where some needs the NaN guard, go together with per-ray tests.
+            let all = p.valid;
+            let (mut rest, mut hit) = (0u32, 0u32);
+            for (sign, &group) in by_sign.iter().enumerate() {
+                if group.count_ones() < IA_MIN_RAYS || guard {
+                    rest |= group;
+                    continue;
+                }
+                p.valid = group;
+                p.set_bundle(sign as u32);
+                hit |= self.occ_dispatch(isa, guard, p);
+            }
+            if rest != 0 {
+                p.valid = rest;
+                p.ia = None;
+                let (lo, hi) = p.lanes.t_bounds(rest);
+                (p.t_min_lo, p.t_max_hi) = (lo, hi);
+                hit |= self.occ_dispatch(isa, guard, p);
+            }
+            hit & all
+        })
     }
 
     /// The per-ray state of the rays `enter` of a packet (those that can hit anything), with
