@@ -521,7 +521,7 @@ impl Bvh {
             return;
         }
         // Only the rays that can hit anything (see `cull_packet`) are set up.
-        let enter = self.cull_packet(rays);
+        let enter = self.cull_packet(isa, rays);
         if enter == 0 {
             return;
         }
@@ -574,7 +574,7 @@ impl Bvh {
         if self.tri_count == 0 {
             return 0;
         }
-        let enter = self.cull_packet(rays) & active;
+        let enter = self.cull_packet(isa, rays) & active;
         if enter == 0 {
             return 0;
         }
@@ -975,59 +975,82 @@ impl Bvh {
     }
 
     /// The rays of a packet that can hit anything: a valid interval, finite origin and
-    /// direction, and the root box by [`Bvh::hits_bounds`]'s test, four rays at a time
-    /// (struct-of-arrays, the same operations lane by lane, so the same answer; rays with an
-    /// infinite `1/d` component take the scalar test). Packets of a floor's shadow rays are
-    /// often mixed, which the branch-free form does not mind.
+    /// direction, and the root box by [`Bvh::hits_bounds`]'s test, all lanes in one loop
+    /// (the same operations lane by lane, so the same answer; eight lanes an instruction
+    /// where `isa` is AVX2; rays with an infinite `1/d` component take the scalar test).
+    /// Packets of a floor's shadow rays are often mixed, which the branch-free form does not
+    /// mind.
     #[inline(always)]
-    fn cull_packet(&self, p: &RayPacket) -> u32 {
-        let n = p.len;
-        let (b0, b1) = (self.bounds.0, self.bounds.1);
-        let two_pad = Vec4::splat(2.0 * PAD_ULPS * f32::EPSILON);
-        let mut enter = 0u32;
-        for q in 0..n.div_ceil(4) {
-            let r = q * 4..q * 4 + 4;
-            let lane = |v: &[f32; PACKET]| Vec4::from_slice(&v[r.clone()]);
-            let (o, d) = (p.org.each_ref().map(lane), p.dir.each_ref().map(lane));
-            let (lo_t, hi_t) = (lane(&p.t_min), lane(&p.t_max));
-            let inv = d.map(|d| Vec4::ONE / d);
-            let finite = |v: Vec4| v.abs().cmplt(Vec4::INFINITY);
-            let ok = lo_t.cmplt(hi_t)
-                & finite(o[0])
-                & finite(o[1])
-                & finite(o[2])
-                & finite(d[0])
-                & finite(d[1])
-                & finite(d[2]);
-            let inv_ok = finite(inv[0]) & finite(inv[1]) & finite(inv[2]);
-            let lo: [Vec4; 3] = std::array::from_fn(|a| Vec4::splat(b0[a]) - o[a]);
-            let hi: [Vec4; 3] = std::array::from_fn(|a| Vec4::splat(b1[a]) - o[a]);
-            let m: [Vec4; 3] = std::array::from_fn(|a| lo[a].abs().max(hi[a].abs()));
-            // `max3` of the scalar test: y > x ? y : x, then z > m ? z : m.
-            let m01 = Vec4::select(m[1].cmpgt(m[0]), m[1], m[0]);
-            let pad = two_pad * Vec4::select(m[2].cmpgt(m01), m[2], m01);
-            let ta: [Vec4; 3] = std::array::from_fn(|a| (lo[a] - pad) * inv[a]);
-            let tb: [Vec4; 3] = std::array::from_fn(|a| (hi[a] + pad) * inv[a]);
-            let near: [Vec4; 3] = std::array::from_fn(|a| ta[a].min(tb[a]));
-            let far: [Vec4; 3] = std::array::from_fn(|a| ta[a].max(tb[a]));
-            let tn = Vec4::select(near[1].cmpgt(near[0]), near[1], near[0]);
-            let tn = Vec4::select(near[2].cmpgt(tn), near[2], tn);
-            let tf = Vec4::select(far[1].cmplt(far[0]), far[1], far[0]);
-            let tf = Vec4::select(far[2].cmplt(tf), far[2], tf);
-            let tn = Vec4::select(tn.cmpgt(lo_t), tn, lo_t);
-            let tf = Vec4::select(tf.cmplt(hi_t), tf, hi_t);
-            let hit = ok & inv_ok & tn.cmple(tf);
-            enter |= hit.bitmask() << (q * 4);
-            let mut slow = (ok & !inv_ok).bitmask();
-            while slow != 0 {
-                let k = slow.trailing_zeros() as usize;
-                slow &= slow - 1;
-                let i = q * 4 + k;
-                let (o, d) = (Vec3A::from(p.origin(i)), Vec3A::from(p.dir(i)));
-                enter |= u32::from(self.hits_bounds(o, d, Vec3A::ONE / d, p.t_min[i], p.t_max[i])) << i;
+    fn cull_packet(&self, isa: Isa, p: &RayPacket) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        let (fast, slow) = if isa == Isa::Avx2 && std::is_x86_feature_detected!("avx2") {
+            /// # Safety
+            /// The CPU must support AVX2.
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2(bvh: &Bvh, p: &RayPacket) -> (u32, u32) {
+                bvh.cull_lanes(p)
             }
+            // SAFETY: the CPU supports AVX2.
+            unsafe { avx2(self, p) }
+        } else {
+            self.cull_lanes(p)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let (fast, slow) = {
+            let _ = isa;
+            self.cull_lanes(p)
+        };
+        let live = if p.len == 0 { 0 } else { u32::MAX >> (32 - p.len) };
+        let mut enter = fast;
+        let mut m = slow & live;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let (o, d) = (Vec3A::from(p.origin(i)), Vec3A::from(p.dir(i)));
+            enter |= u32::from(self.hits_bounds(o, d, Vec3A::ONE / d, p.t_min[i], p.t_max[i])) << i;
         }
-        enter & if n == 0 { 0 } else { u32::MAX >> (32 - n) }
+        enter & live
+    }
+
+    /// The lane loop of [`Bvh::cull_packet`]: the lanes that enter the root box by
+    /// `hits_bounds`'s fast test, and those that need its scalar test.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lanes of several arrays in step
+    fn cull_lanes(&self, p: &RayPacket) -> (u32, u32) {
+        let (b0, b1) = (self.bounds.0, self.bounds.1);
+        // SSE `maxps`/`minps` order (`a > b ? a : b`), as `hits_bounds` computes with them.
+        let max = |a: f32, b: f32| if a > b { a } else { b };
+        let min = |a: f32, b: f32| if a < b { a } else { b };
+        let finite = |v: f32| v.abs() < f32::INFINITY;
+        let (mut fast, mut slow) = ([false; PACKET], [false; PACKET]);
+        for j in 0..PACKET {
+            let o = [p.org[0][j], p.org[1][j], p.org[2][j]];
+            let d = [p.dir[0][j], p.dir[1][j], p.dir[2][j]];
+            let (lo_t, hi_t) = (p.t_min[j], p.t_max[j]);
+            let inv = d.map(|d| 1.0 / d);
+            let ok = lo_t < hi_t && finite(o[0]) && finite(o[1]) && finite(o[2]);
+            let ok = ok && finite(d[0]) && finite(d[1]) && finite(d[2]);
+            let inv_ok = finite(inv[0]) && finite(inv[1]) && finite(inv[2]);
+            let lo: [f32; 3] = std::array::from_fn(|a| b0[a] - o[a]);
+            let hi: [f32; 3] = std::array::from_fn(|a| b1[a] - o[a]);
+            let m: [f32; 3] = std::array::from_fn(|a| max(lo[a].abs(), hi[a].abs()));
+            // `max3`: y > x ? y : x, then z > m ? z : m.
+            let pad = 2.0 * PAD_ULPS * f32::EPSILON * max(m[2], max(m[1], m[0]));
+            let ta: [f32; 3] = std::array::from_fn(|a| (lo[a] - pad) * inv[a]);
+            let tb: [f32; 3] = std::array::from_fn(|a| (hi[a] + pad) * inv[a]);
+            let near: [f32; 3] = std::array::from_fn(|a| min(ta[a], tb[a]));
+            let far: [f32; 3] = std::array::from_fn(|a| max(ta[a], tb[a]));
+            let tn = max(max(near[2], max(near[1], near[0])), lo_t);
+            let tf = min(min(far[2], min(far[1], far[0])), hi_t);
+            fast[j] = ok && inv_ok && tn <= tf;
+            slow[j] = ok && !inv_ok;
+        }
+        let (mut f, mut s) = (0u32, 0u32);
+        for j in 0..PACKET {
+            f |= u32::from(fast[j]) << j;
+            s |= u32::from(slow[j]) << j;
+        }
+        (f, s)
     }
 
     /// Box padding for rays from `o` (see [`PAD_ULPS`]).
