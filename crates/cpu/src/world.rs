@@ -662,7 +662,8 @@ fn intersect_sphere(c: Vec3, r: f32, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -
 fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET], pt: &mut [[f32; PACKET]; 3]) -> u32 {
     let (n, c, e1, e2) = (q.n_scaled, q.corner, q.edge1, q.edge2);
     let mut hit = [false; PACKET];
-    for j in 0..PACKET {
+    // Whole groups of eight lanes up to the packet's length (later ones are masked off).
+    for j in 0..p.len.div_ceil(8).min(PACKET / 8) * 8 {
         let o = [p.org[0][j], p.org[1][j], p.org[2][j]];
         let d = [p.dir[0][j], p.dir[1][j], p.dir[2][j]];
         let denom = (d[0] * n.x + d[1] * n.y) + d[2] * n.z;

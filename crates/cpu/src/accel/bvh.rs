@@ -1023,7 +1023,8 @@ impl Bvh {
         let min = |a: f32, b: f32| if a < b { a } else { b };
         let finite = |v: f32| v.abs() < f32::INFINITY;
         let (mut fast, mut slow) = ([false; PACKET], [false; PACKET]);
-        for j in 0..PACKET {
+        // Whole groups of eight lanes up to the packet's length (later ones are masked off).
+        for j in 0..p.len.div_ceil(8).min(PACKET / 8) * 8 {
             let o = [p.org[0][j], p.org[1][j], p.org[2][j]];
             let d = [p.dir[0][j], p.dir[1][j], p.dir[2][j]];
             let (lo_t, hi_t) = (p.t_min[j], p.t_max[j]);
