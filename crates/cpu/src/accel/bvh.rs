@@ -34,7 +34,7 @@
 
 use std::mem::MaybeUninit;
 
-use super::triangle::{self, Hit, RaySpace, TriVerts};
+use super::triangle::{self, Axis, Hit, RaySpace, TriVerts};
 use super::wide::{Candidates, IaBundle, Node8, TravRay, Tri4, WIDTH};
 use super::{Ray, RayPacket, TriHit};
 use glam::{Vec3, Vec3A, Vec4};
@@ -231,6 +231,7 @@ impl RayLanes {
 
     /// Lane `i`: the ray of `tr` on `[t_min, t_max]`.
     #[inline(always)]
+    #[cfg(test)]
     fn set(&mut self, i: usize, tr: &TravRay, t_min: f32, t_max: f32) {
         for a in 0..3 {
             (self.org_near[a][i], self.org_far[a][i], self.inv[a][i]) = (tr.org_near[a], tr.org_far[a], tr.inv[a]);
@@ -527,7 +528,7 @@ impl Bvh {
         }
         // Camera rays of a block share their origin and mostly their signs: one bundle.
         with_packet(|p| {
-            let (guard, _) = self.set_up_packet(rays, enter, p);
+            let (guard, _) = self.set_up_packet(isa, rays, enter, p);
             if p.valid == 0 {
                 return;
             }
@@ -579,7 +580,7 @@ impl Bvh {
             return 0;
         }
         with_packet(|p| {
-            let (guard, by_sign) = self.set_up_packet(rays, enter, p);
+            let (guard, by_sign) = self.set_up_packet(isa, rays, enter, p);
             if p.valid == 0 {
                 return 0;
             }
@@ -618,7 +619,161 @@ impl Bvh {
     /// ray i has signs s). Written into `p` (an empty packet; set up in place, since a packet
     /// is kilobytes), whose `valid` stays 0 where no ray can be set up.
     #[inline(always)]
-    fn set_up_packet(&self, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+    fn set_up_packet(&self, isa: Isa, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+        #[cfg(target_arch = "x86_64")]
+        if isa == Isa::Avx2 && std::is_x86_feature_detected!("avx2") {
+            /// # Safety
+            /// The CPU must support AVX2.
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2(bvh: &Bvh, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+                bvh.set_up_lanes(rays, enter, p)
+            }
+            // SAFETY: the CPU supports AVX2.
+            return unsafe { avx2(self, rays, enter, p) };
+        }
+        let _ = isa;
+        self.set_up_lanes(rays, enter, p)
+    }
+
+    /// The lane form of [`Bvh::set_up_packet`] (eight lanes an instruction under AVX2).
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lanes of several arrays in step
+    fn set_up_lanes(&self, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+        // Every lane's constants at once (lanes outside `enter` too: they are never read),
+        // by the operations of `RaySpace::with_inv`, `pad` and `TravRay::with_inv`: 1/d, the
+        // pad and the shifted origins straight into the slab-test lanes, the triangle test's
+        // axes and shears, the direction signs.
+        let (b0, b1) = (self.bounds.0, self.bounds.1);
+        let max = |a: f32, b: f32| if a > b { a } else { b };
+        let (mut kz, mut swap, mut dz_ok) = ([0u8; PACKET], [false; PACKET], [false; PACKET]);
+        let (mut shear, mut sz) = ([[0.0f32; PACKET]; 2], [0.0f32; PACKET]);
+        let (mut signs, mut nan) = ([0u32; PACKET], [false; PACKET]);
+        for j in 0..rays.len.div_ceil(8).min(PACKET / 8) * 8 {
+            let o = [rays.org[0][j], rays.org[1][j], rays.org[2][j]];
+            let d = [rays.dir[0][j], rays.dir[1][j], rays.dir[2][j]];
+            let inv = d.map(|d| 1.0 / d);
+            // `pad`: the farthest box plane's distance (any order of the max: the distances
+            // are not NaN for the finite origins `enter` holds).
+            let m: [f32; 3] = std::array::from_fn(|a| max((b0[a] - o[a]).abs(), (b1[a] - o[a]).abs()));
+            let pad = PAD_ULPS * f32::EPSILON * max(max(m[0], m[1]), m[2]);
+            for a in 0..3 {
+                let s = pad.copysign(d[a]);
+                (p.lanes.org_near[a][j], p.lanes.org_far[a][j], p.lanes.inv[a][j]) = (o[a] + s, o[a] - s, inv[a]);
+            }
+            (p.lanes.t_min[j], p.lanes.t_max[j]) = (rays.t_min[j], rays.t_max[j]);
+            signs[j] = u32::from(d[0].is_sign_negative())
+                | u32::from(d[1].is_sign_negative()) << 1
+                | u32::from(d[2].is_sign_negative()) << 2;
+            nan[j] = !(inv[0].is_finite() && inv[1].is_finite() && inv[2].is_finite());
+            // `RaySpace::with_inv`: z the dominant axis, x and y the next two (swapped for a
+            // negative z, keeping the winding), the shears d_x/d_z and d_y/d_z, 1/d_z.
+            let ad = d.map(f32::abs);
+            let z: u8 = if ad[0] >= ad[1] && ad[0] >= ad[2] {
+                0
+            } else if ad[1] >= ad[2] {
+                1
+            } else {
+                2
+            };
+            let pick = |v: &[f32; 3], k: u8| {
+                if k == 0 {
+                    v[0]
+                } else if k == 1 {
+                    v[1]
+                } else {
+                    v[2]
+                }
+            };
+            let dz = pick(&d, z);
+            let (x, y) = ((z + 1) % 3, (z + 2) % 3);
+            let (x, y) = if dz < 0.0 { (y, x) } else { (x, y) };
+            (kz[j], swap[j], dz_ok[j]) = (z, dz < 0.0, dz != 0.0);
+            (shear[0][j], shear[1][j], sz[j]) = (pick(&d, x) / dz, pick(&d, y) / dz, pick(&inv, z));
+        }
+        const AXES: [Axis; 3] = [Axis::X, Axis::Y, Axis::Z];
+        let mut guard = false;
+        // Rays by their direction signs (bit i of `by_sign[s]`: ray i has signs s).
+        let mut by_sign = [0u32; 8];
+        // The bundle's bounds over all rays, for the common packet whose rays all share signs,
+        // kept in registers (comparing against values just stored stalls on store forwarding).
+        let (mut near_lo, mut near_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut far_lo, mut far_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut inv_lo, mut inv_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut t_lo, mut t_hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        let mut m = enter;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            // `RaySpace::with_inv` gives None for d_z = 0 (finiteness: `enter` holds).
+            if !dz_ok[i] {
+                continue;
+            }
+            let lane = |v: &[[f32; PACKET]; 3]| [v[0][i], v[1][i], v[2][i]];
+            let (z, x, y) = (kz[i] as usize, (kz[i] as usize + 1) % 3, (kz[i] as usize + 2) % 3);
+            let (x, y) = if swap[i] { (y, x) } else { (x, y) };
+            let rs = RaySpace {
+                org: lane(&rays.org),
+                kx: AXES[x],
+                ky: AXES[y],
+                kz: AXES[z],
+                sx: shear[0][i],
+                sy: shear[1][i],
+                sz: sz[i],
+            };
+            let sg = signs[i];
+            let tr = TravRay {
+                org_near: lane(&p.lanes.org_near),
+                org_far: lane(&p.lanes.org_far),
+                inv: lane(&p.lanes.inv),
+                near: [sg as usize & 1, (sg as usize >> 1) & 1, (sg as usize >> 2) & 1],
+                needs_nan_guard: nan[i],
+                signs: sg,
+            };
+            guard |= nan[i];
+            by_sign[sg as usize] |= 1 << i;
+            let (on, of, inv) =
+                (Vec3A::from_array(tr.org_near), Vec3A::from_array(tr.org_far), Vec3A::from_array(tr.inv));
+            (near_lo, near_hi) = (near_lo.min(on), near_hi.max(on));
+            (far_lo, far_hi) = (far_lo.min(of), far_hi.max(of));
+            (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
+            (t_lo, t_hi) = (t_lo.min(rays.t_min[i]), t_hi.max(rays.t_max[i]));
+            p.valid |= 1 << i;
+            p.rs[i].write(rs);
+            p.tr[i].write(tr);
+        }
+        self.bundle_up(p, guard, by_sign, [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi], (t_lo, t_hi))
+    }
+
+    /// The end of a packet's set-up: the bundle bound where all its rays share direction
+    /// signs and need no NaN guard, and its interval bounds.
+    #[inline(always)]
+    fn bundle_up(
+        &self,
+        p: &mut Packet,
+        guard: bool,
+        by_sign: [u32; 8],
+        [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi]: [Vec3A; 6],
+        (t_lo, t_hi): (f32, f32),
+    ) -> (bool, [u32; 8]) {
+        if p.valid == 0 {
+            return (guard, by_sign);
+        }
+        let all = p.valid;
+        if let Some(sign) = by_sign.iter().position(|&g| g == all).filter(|_| !guard && all.count_ones() >= IA_MIN_RAYS)
+        {
+            let near = [sign & 1, (sign >> 1) & 1, (sign >> 2) & 1];
+            let (near_lo, near_hi, far_lo, far_hi) = (near_lo.into(), near_hi.into(), far_lo.into(), far_hi.into());
+            let (inv_lo, inv_hi) = (inv_lo.into(), inv_hi.into());
+            p.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near });
+        }
+        (p.t_min_lo, p.t_max_hi) = (t_lo, t_hi);
+        (guard, by_sign)
+    }
+
+    /// [`Bvh::set_up_packet`] ray by ray with the scalar constructors: the reference the lane
+    /// form is tested against.
+    #[cfg(test)]
+    fn set_up_packet_scalar(&self, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
         let mut guard = false;
         // Rays by their direction signs (bit i of `by_sign[s]`: ray i has signs s).
         let mut by_sign = [0u32; 8];
@@ -651,19 +806,7 @@ impl Bvh {
             p.rs[i].write(rs);
             p.tr[i].write(tr);
         }
-        if p.valid == 0 {
-            return (guard, by_sign);
-        }
-        let all = p.valid;
-        if let Some(sign) = by_sign.iter().position(|&g| g == all).filter(|_| !guard && all.count_ones() >= IA_MIN_RAYS)
-        {
-            let near = [sign & 1, (sign >> 1) & 1, (sign >> 2) & 1];
-            let (near_lo, near_hi, far_lo, far_hi) = (near_lo.into(), near_hi.into(), far_lo.into(), far_hi.into());
-            let (inv_lo, inv_hi) = (inv_lo.into(), inv_hi.into());
-            p.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near });
-        }
-        (p.t_min_lo, p.t_max_hi) = (t_lo, t_hi);
-        (guard, by_sign)
+        self.bundle_up(p, guard, by_sign, [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi], (t_lo, t_hi))
     }
 
     /// Which of the packet's rays `rays` enter each child of `node`, and the children's entry
@@ -1914,6 +2057,7 @@ mod tests {
             let packet = RayPacket::from_rays(&rays[..len], &lo[..len], &hi[..len]);
             // All lanes, and every other lane (the `active` mask).
             for active in [u32::MAX, 0x5555] {
+                set_up_agrees(bvh, isa, &packet, active);
                 let out = bvh.occluded_packet_isa(isa, &packet, active);
                 for i in 0..len {
                     let want = active >> i & 1 != 0 && bvh.occluded_isa(Isa::Baseline, &rays[i], lo[i], hi[i]);
@@ -1921,6 +2065,36 @@ mod tests {
                 }
                 assert_eq!(out.checked_shr(len as u32).unwrap_or(0), 0, "{isa:?}: lanes past the packet");
             }
+        }
+    }
+
+    /// The lane set-up of a packet ([`Bvh::set_up_packet`]) leaves it in exactly the state
+    /// the scalar constructors do ray by ray: the same rays, sign groups, guard and bound, and
+    /// every ray's constants and slab-test lanes with the same bits.
+    fn set_up_agrees(bvh: &Bvh, isa: Isa, rays: &RayPacket, active: u32) {
+        let enter = bvh.cull_packet(isa, rays) & active;
+        let (mut a, mut b) = (Packet::EMPTY, Packet::EMPTY);
+        let got = bvh.set_up_packet(isa, rays, enter, &mut a);
+        let want = bvh.set_up_packet_scalar(rays, enter, &mut b);
+        assert_eq!((got, a.valid), (want, b.valid), "{isa:?}: set-up of {rays:?}");
+        if a.valid == 0 {
+            return;
+        }
+        assert_eq!(format!("{:?}", a.ia), format!("{:?}", b.ia), "{isa:?}: bundle");
+        assert_eq!((a.t_min_lo.to_bits(), a.t_max_hi.to_bits()), (b.t_min_lo.to_bits(), b.t_max_hi.to_bits()));
+        let mut m = a.valid;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let lane = |l: &RayLanes| {
+                let v = [l.org_near, l.org_far, l.inv].map(|x| [x[0][i], x[1][i], x[2][i]].map(f32::to_bits));
+                (v, l.t_min[i].to_bits(), l.t_max[i].to_bits())
+            };
+            assert_eq!(lane(&a.lanes), lane(&b.lanes), "{isa:?}: lanes of ray {i}");
+            // SAFETY: `valid` lanes are written.
+            let (ra, rb) = unsafe { (a.rs[i].assume_init_ref(), b.rs[i].assume_init_ref()) };
+            let (ta, tb) = unsafe { (a.tr[i].assume_init_ref(), b.tr[i].assume_init_ref()) };
+            assert_eq!(format!("{ra:?} {ta:?}"), format!("{rb:?} {tb:?}"), "{isa:?}: ray {i}");
         }
     }
 
