@@ -190,14 +190,19 @@ where
             .collect()
     });
     let complete = results.iter().all(|r| r.is_some());
-    let mut pixels = vec![T::default(); w as usize * h as usize];
-    for (&(tx, ty), px) in tiles.iter().zip(results) {
-        let Some(px) = px else { continue };
-        let (x0, y0) = (tx * TILE, ty * TILE);
-        let tw = TILE.min(w - x0) as usize;
-        for (r, row) in px.chunks(tw).enumerate() {
-            let start = (y0 as usize + r) * w as usize + x0 as usize;
-            pixels[start..start + tw].copy_from_slice(row);
+    // The image row by row from the tiles (in row-major tile order), written once (a
+    // zero-filled frame and a copy into it cost 4 % of a bench-bunny frame).
+    let mut pixels = Vec::with_capacity(w as usize * h as usize);
+    let tiles_x = w.div_ceil(TILE) as usize;
+    for (ty, row_tiles) in results.chunks(tiles_x).enumerate() {
+        for r in 0..TILE.min(h - ty as u32 * TILE) as usize {
+            for (tx, px) in row_tiles.iter().enumerate() {
+                let tw = TILE.min(w - tx as u32 * TILE) as usize;
+                match px {
+                    Some(px) => pixels.extend_from_slice(&px[r * tw..(r + 1) * tw]),
+                    None => pixels.extend(std::iter::repeat_n(T::default(), tw)),
+                }
+            }
         }
     }
     if !complete {

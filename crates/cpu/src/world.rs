@@ -663,13 +663,26 @@ fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]
     let (n, c, e1, e2) = (q.n_scaled, q.corner, q.edge1, q.edge2);
     let mut hit = [false; PACKET];
     // Whole groups of eight lanes up to the packet's length (later ones are masked off).
-    for j in 0..p.len.div_ceil(8).min(PACKET / 8) * 8 {
+    let lanes = p.len.div_ceil(8).min(PACKET / 8) * 8;
+    // The plane first: where no lane meets it within its interval (shadow rays leaving the
+    // quad itself), nothing more is computed.
+    let mut any = false;
+    for j in 0..lanes {
         let o = [p.org[0][j], p.org[1][j], p.org[2][j]];
         let d = [p.dir[0][j], p.dir[1][j], p.dir[2][j]];
         let denom = (d[0] * n.x + d[1] * n.y) + d[2] * n.z;
         let to_corner = [c.x - o[0], c.y - o[1], c.z - o[2]];
-        let tj = ((to_corner[0] * n.x + to_corner[1] * n.y) + to_corner[2] * n.z) / denom;
-        let in_range = tj > p.t_min[j] && tj < t_hi[j];
+        t[j] = ((to_corner[0] * n.x + to_corner[1] * n.y) + to_corner[2] * n.z) / denom;
+        hit[j] = denom != 0.0 && t[j] > p.t_min[j] && t[j] < t_hi[j];
+        any |= hit[j];
+    }
+    if !any {
+        return 0;
+    }
+    for j in 0..lanes {
+        let o = [p.org[0][j], p.org[1][j], p.org[2][j]];
+        let d = [p.dir[0][j], p.dir[1][j], p.dir[2][j]];
+        let tj = t[j];
         let x = [o[0] + d[0] * tj, o[1] + d[1] * tj, o[2] + d[2] * tj];
         let w = [x[0] - c.x, x[1] - c.y, x[2] - c.z];
         // s = (w × e2)·n, u = (e1 × w)·n
@@ -677,8 +690,7 @@ fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]
         let exw = [e1.y * w[2] - w[1] * e1.z, e1.z * w[0] - w[2] * e1.x, e1.x * w[1] - w[0] * e1.y];
         let s = (wxe[0] * n.x + wxe[1] * n.y) + wxe[2] * n.z;
         let u = (exw[0] * n.x + exw[1] * n.y) + exw[2] * n.z;
-        hit[j] = denom != 0.0 && in_range && (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&u);
-        t[j] = tj;
+        hit[j] = hit[j] && (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&u);
         for a in 0..3 {
             pt[a][j] = x[a];
         }
