@@ -486,21 +486,42 @@ impl Tracer<'_> {
         }
         // The materials: emission, and for the lights the material lanes; which points take
         // the area-light and mirror path of `shade_end`.
+        let ends = |mat: &Material| {
+            !self.world.emitters.is_empty() || (mat.mirror != Vec3::ZERO && 0 < self.scene.render.max_depth)
+        };
         let mut end = 0u32;
-        let mut m = hits.hit;
-        while m != 0 {
-            let i = m.trailing_zeros() as usize;
-            m &= m - 1;
-            let mat = &self.scene.materials[hits.material[i] as usize];
+        let first = hits.material[(hits.hit.trailing_zeros() as usize).min(P - 1)];
+        let mut uniform = true;
+        for i in 0..P {
+            pl.live[i] = hits.hit >> i & 1 != 0;
+            uniform &= !pl.live[i] || hits.material[i] == first;
+        }
+        if hits.hit == 0 {
+        } else if uniform {
+            // One material for the whole block (a floor, or within one object): its values in
+            // every lane at once rather than lane by lane.
+            let mat = &self.scene.materials[first as usize];
             if !self.lights.is_empty() {
-                pl.mat.set(i, mat);
+                pl.mat.fill(mat);
             }
-            pl.live[i] = true;
             for a in 0..3 {
-                emission[a][i] = mat.emission[a];
+                emission[a] = [mat.emission[a]; P];
             }
-            let ends = !self.world.emitters.is_empty() || (mat.mirror != Vec3::ZERO && 0 < self.scene.render.max_depth);
-            end |= u32::from(ends) << i;
+            end = if ends(mat) { hits.hit } else { 0 };
+        } else {
+            let mut m = hits.hit;
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let mat = &self.scene.materials[hits.material[i] as usize];
+                if !self.lights.is_empty() {
+                    pl.mat.set(i, mat);
+                }
+                for a in 0..3 {
+                    emission[a][i] = mat.emission[a];
+                }
+                end |= u32::from(ends(mat)) << i;
+            }
         }
         // `shade_begin`: V = −dir, both normals turned to the viewer, emission from the front.
         for i in 0..P {

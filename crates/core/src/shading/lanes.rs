@@ -35,6 +35,18 @@ impl<const N: usize> Default for MaterialLanes<N> {
 }
 
 impl<const N: usize> MaterialLanes<N> {
+    /// `m` in every lane.
+    #[inline(always)]
+    pub fn fill(&mut self, m: &Material) {
+        for a in 0..3 {
+            self.diffuse[a] = [m.diffuse[a]; N];
+            self.specular[a] = [m.specular[a]; N];
+            self.ambient[a] = [m.ambient[a]; N];
+        }
+        self.model = [m.model; N];
+        self.shininess = [m.shininess; N];
+    }
+
     #[inline(always)]
     pub fn set(&mut self, j: usize, m: &Material) {
         for a in 0..3 {
