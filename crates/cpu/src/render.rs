@@ -171,45 +171,58 @@ where
     let total = w as u64 * h as u64;
     let rays = AtomicU64::new(0);
     let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-    let results: Vec<Option<Vec<T>>> = pool.install(|| {
+    // Each tile writes its pixels straight into the image (the tiles are disjoint), while
+    // they are still in cache, rather than the image being assembled from them afterwards
+    // (a pass over the whole frame that cost 3 % of a bench-bunny frame).
+    let n_px = w as usize * h as usize;
+    let mut pixels: Vec<T> = Vec::with_capacity(n_px);
+    let image = ImagePtr(pixels.as_mut_ptr());
+    let image = &image;
+    let results: Vec<bool> = pool.install(|| {
         tiles
             .par_iter()
             .map(|&(tx, ty)| {
-                if cancelled() {
-                    return None;
-                }
                 let mut local_rays = 0u64;
-                let px = render_tile(scene, &frame, sample, random, tx, ty, &mut local_rays, &cancelled)?;
+                let px = if cancelled() {
+                    None
+                } else {
+                    render_tile(scene, &frame, sample, random, tx, ty, &mut local_rays, &cancelled)
+                };
+                let (x0, y0) = (tx * TILE, ty * TILE);
+                let (tw, th) = (TILE.min(w - x0) as usize, TILE.min(h - y0) as usize);
+                for r in 0..th {
+                    let start = (y0 as usize + r) * w as usize + x0 as usize;
+                    for c in 0..tw {
+                        let v = px.as_ref().map_or(T::default(), |px| px[r * tw + c]);
+                        // SAFETY: `start + c` < w·h lies in this tile's part of the image, which
+                        // no other tile writes; the capacity is w·h.
+                        unsafe { image.0.add(start + c).write(v) };
+                    }
+                }
+                let Some(px) = px else { return false };
                 rays.fetch_add(local_rays, Ordering::Relaxed);
                 let n = done.fetch_add(px.len() as u64, Ordering::Relaxed) + px.len() as u64;
                 if let Some(p) = opts.progress {
                     p(n, total);
                 }
-                Some(px)
+                true
             })
             .collect()
     });
-    let complete = results.iter().all(|r| r.is_some());
-    // The image row by row from the tiles (in row-major tile order), written once (a
-    // zero-filled frame and a copy into it cost 4 % of a bench-bunny frame).
-    let mut pixels = Vec::with_capacity(w as usize * h as usize);
-    let tiles_x = w.div_ceil(TILE) as usize;
-    for (ty, row_tiles) in results.chunks(tiles_x).enumerate() {
-        for r in 0..TILE.min(h - ty as u32 * TILE) as usize {
-            for (tx, px) in row_tiles.iter().enumerate() {
-                let tw = TILE.min(w - tx as u32 * TILE) as usize;
-                match px {
-                    Some(px) => pixels.extend_from_slice(&px[r * tw..(r + 1) * tw]),
-                    None => pixels.extend(std::iter::repeat_n(T::default(), tw)),
-                }
-            }
-        }
-    }
-    if !complete {
+    // SAFETY: every tile wrote all of its pixels (finished or not), and the tiles cover the
+    // image.
+    unsafe { pixels.set_len(n_px) };
+    if !results.iter().all(|&done| done) {
         return Ok(Frame::Cancelled(pixels));
     }
     Ok(Frame::Done { pixels, rays: rays.into_inner(), threads })
 }
+
+/// The image being written by the tiles of the frame loop, each to its own pixels.
+struct ImagePtr<T>(*mut T);
+
+// SAFETY: the tiles write disjoint pixels of one allocation that outlives the loop.
+unsafe impl<T: Send> Sync for ImagePtr<T> {}
 
 #[allow(clippy::too_many_arguments)]
 fn render_tile<T>(
