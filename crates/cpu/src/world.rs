@@ -94,24 +94,6 @@ impl HitLanes {
         (self.material[i], self.light[i]) = (h.material, h.light);
     }
 
-    /// The hits of a shape tested ray by ray (`closest(origin, dir, t_hi, hit)`, as
-    /// `World::closest_sphere`), each closer one replacing its lane's.
-    #[inline(always)]
-    fn one_by_one(
-        &mut self,
-        rays: &RayPacket,
-        t_hi: &mut [f32; PACKET],
-        closest: impl Fn(Vec3, Vec3, &mut f32, &mut Option<Hit>),
-    ) {
-        for (i, t) in t_hi.iter_mut().enumerate().take(rays.len) {
-            let mut h = None;
-            closest(rays.origin(i), rays.dir(i), t, &mut h);
-            if let Some(h) = h {
-                self.set(i, &h);
-            }
-        }
-    }
-
     /// The hit in lane `i` (set in `hit`).
     #[inline(always)]
     pub fn get(&self, i: usize) -> Hit {
@@ -311,7 +293,13 @@ impl World {
         // The analytic shapes in `intersect_analytic`'s order, each closer hit replacing the
         // lane's; spheres and planes ray by ray, quads four rays at a time.
         if !self.spheres.is_empty() {
-            hits.one_by_one(&rays, &mut t_hi, |o, d, t, h| self.closest_sphere(o, d, t_min, t, h));
+            for i in 0..rays.len {
+                let mut h = None;
+                self.closest_sphere(rays.origin(i), rays.dir(i), t_min, &mut t_hi[i], &mut h);
+                if let Some(h) = h {
+                    hits.set(i, &h);
+                }
+            }
         }
         let (mut t, mut pt) = ([0.0f32; PACKET], [[0.0f32; PACKET]; 3]);
         for q in &self.quads {
@@ -324,7 +312,13 @@ impl World {
             }
         }
         if !self.planes.is_empty() {
-            hits.one_by_one(&rays, &mut t_hi, |o, d, t, h| self.closest_plane(o, d, t_min, t, h));
+            for i in 0..rays.len {
+                let mut h = None;
+                self.closest_plane(rays.origin(i), rays.dir(i), t_min, &mut t_hi[i], &mut h);
+                if let Some(h) = h {
+                    hits.set(i, &h);
+                }
+            }
         }
         rays.t_max = t_hi;
         let mut tri = [None; PACKET];

@@ -24,22 +24,6 @@ pub struct SampleLanes<const N: usize> {
     pub has: [bool; N],
 }
 
-impl<const N: usize> SampleLanes<N> {
-    /// `l` and `distance` towards the point `position` from every `x[axis][j]`: d = P − x,
-    /// r = |d|, L = d/r (NaN where r = 0), as `point::sample` and `spot::sample_cone` form them.
-    #[inline(always)]
-    fn towards(&mut self, position: glam::Vec3, x: &[[f32; N]; 3]) {
-        for j in 0..N {
-            let d = [position.x - x[0][j], position.y - x[1][j], position.z - x[2][j]];
-            let r = ((d[0] * d[0] + d[1] * d[1]) + d[2] * d[2]).sqrt();
-            for a in 0..3 {
-                self.l[a][j] = d[a] / r;
-            }
-            self.distance[j] = r;
-        }
-    }
-}
-
 impl PreparedLight<'_> {
     /// [`PreparedLight::sample`] at the points `x[axis][j]`, lane by lane.
     #[inline(always)]
@@ -47,11 +31,16 @@ impl PreparedLight<'_> {
         let mut s = SampleLanes { l: [[0.0; N]; 3], distance: [0.0; N], e: [0.0; N], has: [false; N] };
         match (&self.light.kind, &self.cone) {
             (LightKind::Point { position, power }, _) => {
-                // L and r, then E = Φ/(4πr²): `point::sample`.
-                s.towards(*position, x);
                 for j in 0..N {
-                    s.e[j] = point::irradiance(*power, s.distance[j]);
-                    s.has[j] = s.distance[j] > 0.0;
+                    // d = P − x, r = |d|, L = d/r, E = Φ/(4πr²): `point::sample`.
+                    let d = [position.x - x[0][j], position.y - x[1][j], position.z - x[2][j]];
+                    let r = ((d[0] * d[0] + d[1] * d[1]) + d[2] * d[2]).sqrt();
+                    for a in 0..3 {
+                        s.l[a][j] = d[a] / r;
+                    }
+                    s.distance[j] = r;
+                    s.e[j] = point::irradiance(*power, r);
+                    s.has[j] = r > 0.0;
                 }
             }
             (LightKind::Directional { direction, irradiance }, _) => {
@@ -68,9 +57,14 @@ impl PreparedLight<'_> {
             (LightKind::Spot { position, direction, cutoff, exponent, power, falloff }, cone) => {
                 let cone = cone.unwrap_or_else(|| spot::Cone::new(*cutoff, *exponent, *falloff));
                 // −I·D per lane, then the cone factor k, then E = Φ/(4πd²)·k: `spot::sample_cone`.
-                s.towards(*position, x);
                 let mut cos_alpha = [0.0f32; N];
                 for j in 0..N {
+                    let t = [position.x - x[0][j], position.y - x[1][j], position.z - x[2][j]];
+                    let d = ((t[0] * t[0] + t[1] * t[1]) + t[2] * t[2]).sqrt();
+                    for a in 0..3 {
+                        s.l[a][j] = t[a] / d;
+                    }
+                    s.distance[j] = d;
                     cos_alpha[j] = -((s.l[0][j] * direction.x + s.l[1][j] * direction.y) + s.l[2][j] * direction.z);
                 }
                 let mut k = [0.0f32; N];

@@ -195,71 +195,6 @@ fn with_packet<R>(f: impl FnOnce(&mut Packet) -> R) -> R {
     })
 }
 
-/// What a packet's set-up gathers ray by ray ([`Bvh::set_up_packet`]): the rays by direction
-/// signs (bit i of `by_sign[s]`: ray i has signs s), whether some needs the NaN guard, and the
-/// bundle's bounds over all rays, kept in registers (comparing against values just stored
-/// stalls on store forwarding).
-struct SetUp {
-    guard: bool,
-    by_sign: [u32; 8],
-    near: (Vec3A, Vec3A),
-    far: (Vec3A, Vec3A),
-    inv: (Vec3A, Vec3A),
-    t: (f32, f32),
-}
-
-impl SetUp {
-    #[inline(always)]
-    fn new() -> SetUp {
-        let empty = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
-        SetUp {
-            guard: false,
-            by_sign: [0; 8],
-            near: empty,
-            far: empty,
-            inv: empty,
-            t: (f32::INFINITY, f32::NEG_INFINITY),
-        }
-    }
-
-    /// Ray `i` of the packet, with its constants, on `[t_min, t_max]`.
-    #[inline(always)]
-    fn add(&mut self, p: &mut Packet, i: usize, rs: RaySpace, tr: TravRay, t_min: f32, t_max: f32) {
-        self.guard |= tr.needs_nan_guard;
-        self.by_sign[tr.signs as usize & 7] |= 1 << i;
-        let grow =
-            |b: &mut (Vec3A, Vec3A), v: [f32; 3]| *b = (b.0.min(Vec3A::from_array(v)), b.1.max(Vec3A::from_array(v)));
-        grow(&mut self.near, tr.org_near);
-        grow(&mut self.far, tr.org_far);
-        grow(&mut self.inv, tr.inv);
-        self.t = (self.t.0.min(t_min), self.t.1.max(t_max));
-        p.valid |= 1 << i;
-        p.rs[i].write(rs);
-        p.tr[i].write(tr);
-    }
-
-    /// The bundle bound where all the packet's rays share direction signs and need no NaN
-    /// guard, and its interval bounds; returns the guard and the sign groups.
-    #[inline(always)]
-    fn finish(self, p: &mut Packet) -> (bool, [u32; 8]) {
-        let (guard, by_sign) = (self.guard, self.by_sign);
-        if p.valid == 0 {
-            return (guard, by_sign);
-        }
-        let all = p.valid;
-        if let Some(sign) = by_sign.iter().position(|&g| g == all).filter(|_| !guard && all.count_ones() >= IA_MIN_RAYS)
-        {
-            let near = [sign & 1, (sign >> 1) & 1, (sign >> 2) & 1];
-            let (near_lo, near_hi, far_lo, far_hi) =
-                (self.near.0.into(), self.near.1.into(), self.far.0.into(), self.far.1.into());
-            let (inv_lo, inv_hi) = (self.inv.0.into(), self.inv.1.into());
-            p.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near });
-        }
-        (p.t_min_lo, p.t_max_hi) = self.t;
-        (guard, by_sign)
-    }
-}
-
 /// [`TravRay`]'s slab-test constants for the rays of a packet, struct-of-arrays.
 #[derive(Clone, Copy)]
 #[repr(C, align(32))]
@@ -756,7 +691,15 @@ impl Bvh {
             (shear[0][j], shear[1][j], sz[j]) = (pick(&d, x) / dz, pick(&d, y) / dz, pick(&inv, z));
         }
         const AXES: [Axis; 3] = [Axis::X, Axis::Y, Axis::Z];
-        let mut acc = SetUp::new();
+        let mut guard = false;
+        // Rays by their direction signs (bit i of `by_sign[s]`: ray i has signs s).
+        let mut by_sign = [0u32; 8];
+        // The bundle's bounds over all rays, for the common packet whose rays all share signs,
+        // kept in registers (comparing against values just stored stalls on store forwarding).
+        let (mut near_lo, mut near_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut far_lo, mut far_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut inv_lo, mut inv_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut t_lo, mut t_hi) = (f32::INFINITY, f32::NEG_INFINITY);
         let mut m = enter;
         while m != 0 {
             let i = m.trailing_zeros() as usize;
@@ -786,16 +729,60 @@ impl Bvh {
                 needs_nan_guard: nan[i],
                 signs: sg,
             };
-            acc.add(p, i, rs, tr, rays.t_min[i], rays.t_max[i]);
+            guard |= nan[i];
+            by_sign[sg as usize] |= 1 << i;
+            let (on, of, inv) =
+                (Vec3A::from_array(tr.org_near), Vec3A::from_array(tr.org_far), Vec3A::from_array(tr.inv));
+            (near_lo, near_hi) = (near_lo.min(on), near_hi.max(on));
+            (far_lo, far_hi) = (far_lo.min(of), far_hi.max(of));
+            (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
+            (t_lo, t_hi) = (t_lo.min(rays.t_min[i]), t_hi.max(rays.t_max[i]));
+            p.valid |= 1 << i;
+            p.rs[i].write(rs);
+            p.tr[i].write(tr);
         }
-        acc.finish(p)
+        self.bundle_up(p, guard, by_sign, [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi], (t_lo, t_hi))
+    }
+
+    /// The end of a packet's set-up: the bundle bound where all its rays share direction
+    /// signs and need no NaN guard, and its interval bounds.
+    #[inline(always)]
+    fn bundle_up(
+        &self,
+        p: &mut Packet,
+        guard: bool,
+        by_sign: [u32; 8],
+        [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi]: [Vec3A; 6],
+        (t_lo, t_hi): (f32, f32),
+    ) -> (bool, [u32; 8]) {
+        if p.valid == 0 {
+            return (guard, by_sign);
+        }
+        let all = p.valid;
+        if let Some(sign) = by_sign.iter().position(|&g| g == all).filter(|_| !guard && all.count_ones() >= IA_MIN_RAYS)
+        {
+            let near = [sign & 1, (sign >> 1) & 1, (sign >> 2) & 1];
+            let (near_lo, near_hi, far_lo, far_hi) = (near_lo.into(), near_hi.into(), far_lo.into(), far_hi.into());
+            let (inv_lo, inv_hi) = (inv_lo.into(), inv_hi.into());
+            p.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near });
+        }
+        (p.t_min_lo, p.t_max_hi) = (t_lo, t_hi);
+        (guard, by_sign)
     }
 
     /// [`Bvh::set_up_packet`] ray by ray with the scalar constructors: the reference the lane
     /// form is tested against.
     #[cfg(test)]
     fn set_up_packet_scalar(&self, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
-        let mut acc = SetUp::new();
+        let mut guard = false;
+        // Rays by their direction signs (bit i of `by_sign[s]`: ray i has signs s).
+        let mut by_sign = [0u32; 8];
+        // The bundle's bounds over all rays, for the common packet whose rays all share signs,
+        // kept in registers (comparing against values just stored stalls on store forwarding).
+        let (mut near_lo, mut near_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut far_lo, mut far_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut inv_lo, mut inv_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut t_lo, mut t_hi) = (f32::INFINITY, f32::NEG_INFINITY);
         let mut m = enter;
         while m != 0 {
             let i = m.trailing_zeros() as usize;
@@ -803,11 +790,23 @@ impl Bvh {
             let (o, d) = (Vec3A::from(rays.origin(i)), Vec3A::from(rays.dir(i)));
             let inv = Vec3A::ONE / d;
             let Some(rs) = RaySpace::with_inv(o, d, inv) else { continue };
-            let tr = TravRay::with_inv(o, d, inv, self.pad(o));
+            let pad = self.pad(o);
+            let tr = TravRay::with_inv(o, d, inv, pad);
+            guard |= tr.needs_nan_guard;
+            by_sign[tr.signs as usize & 7] |= 1 << i;
+            // The shifted origins exactly as `TravRay::with_inv` forms them.
+            let s = Vec3A::splat(pad).copysign(d);
+            let (on, of) = (o + s, o - s);
+            (near_lo, near_hi) = (near_lo.min(on), near_hi.max(on));
+            (far_lo, far_hi) = (far_lo.min(of), far_hi.max(of));
+            (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
+            (t_lo, t_hi) = (t_lo.min(rays.t_min[i]), t_hi.max(rays.t_max[i]));
             p.lanes.set(i, &tr, rays.t_min[i], rays.t_max[i]);
-            acc.add(p, i, rs, tr, rays.t_min[i], rays.t_max[i]);
+            p.valid |= 1 << i;
+            p.rs[i].write(rs);
+            p.tr[i].write(tr);
         }
-        acc.finish(p)
+        self.bundle_up(p, guard, by_sign, [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi], (t_lo, t_hi))
     }
 
     /// Which of the packet's rays `rays` enter each child of `node`, and the children's entry

@@ -81,8 +81,10 @@ pub(crate) struct TravRay {
     /// Per axis, which of `b[axis]` holds the near planes: 1 (max) for a negative direction.
     pub near: [usize; 3],
     /// Some `1/d` is infinite, so `0 * inf = NaN` can occur in the slab test.
+    #[cfg_attr(not(test), allow(dead_code))] // the packet set-up forms it lane by lane
     pub needs_nan_guard: bool,
     /// Sign bits of `d` (bit i: axis i), i.e. `near` as a mask.
+    #[cfg_attr(not(test), allow(dead_code))] // the packet set-up forms it lane by lane
     pub signs: u32,
 }
 
