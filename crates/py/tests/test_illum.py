@@ -192,12 +192,20 @@ def test_save_and_load_image_round_trip(tmp_path):
 
 def test_keyboard_interrupt_stops_a_render_within_a_second():
     s = illum.Scene.demo("spheres")
+    # Python installs its KeyboardInterrupt handler only where SIGINT was at its default when the
+    # interpreter started; a shell without job control starts background jobs with SIGINT
+    # ignored. Set the handler an interactive user has, so the test checks illum, not its launcher.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    t0 = time.time()
-    with pytest.raises(KeyboardInterrupt):
-        s.render_image(samples=256, width=1920, height=1080)
-    elapsed = time.time() - t0
+    try:
+        timer.start()
+        t0 = time.time()
+        with pytest.raises(KeyboardInterrupt):
+            s.render_image(samples=256, width=1920, height=1080)
+        elapsed = time.time() - t0
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert elapsed < 1.5, elapsed  # 0.5 s until the signal + < 1 s to stop
 
 
