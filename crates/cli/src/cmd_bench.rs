@@ -137,7 +137,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "shadow, 1 ray", r.shadow_single_mrays
     );
     row("AO Mrays/s", |t| t.ao_mrays);
-    println!("  {:<16} {:>10.3} (single rays; the row above: a point's rays together)", "AO, 1 ray", r.ao_single_mrays);
+    println!(
+        "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays of one octant together)",
+        "AO, 1 ray", r.ao_single_mrays
+    );
     println!(
         "  full render: {:.4} s ({}×{}, {} spp)",
         r.render_s, scene.render.width, scene.render.height, scene.render.samples

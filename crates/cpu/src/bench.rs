@@ -22,8 +22,8 @@ pub struct BenchRay {
     pub dir: Vec3,
     pub t_max: f32,
     /// The packet the frame loop casts it in: for shadow rays one pixel block's rays towards
-    /// one light, for AO rays one point's rays (packets of up to `PACKET`); consecutive rays
-    /// of a packet share it. 0 for primary rays.
+    /// one light, for AO rays a pixel block's rays of one direction octant (packets of up to
+    /// `PACKET`); consecutive rays of a packet share it. 0 for primary rays.
     pub packet: u32,
 }
 
@@ -166,13 +166,23 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
                 shadow.push(BenchRay { origin: o, dir: ls.l, t_max, packet });
             }
         }
+        // AO rays as `Tracer::occlusion_block` casts them: the block's rays of one direction
+        // octant together, in packets of up to PACKET.
+        let mut octants: [Vec<BenchRay>; 8] = Default::default();
         for (j, h) in hits.iter().enumerate() {
             let Some((hit, ng, n)) = h else { continue };
             let mut rng = Rng::new(scene.render.seed, (b * crate::accel::PACKET + j) as u64, 0);
-            packet += 1;
             for _ in 0..ao_rays {
                 let d = cosine_hemisphere(*n, rng.next_2d());
-                ao.push(BenchRay { origin: world.offset(hit.p, *ng, d), dir: d, t_max: ao_dist, packet });
+                let oct =
+                    d.to_array().iter().enumerate().fold(0, |o, (a, c)| o | usize::from(c.is_sign_negative()) << a);
+                octants[oct].push(BenchRay { origin: world.offset(hit.p, *ng, d), dir: d, t_max: ao_dist, packet: 0 });
+            }
+        }
+        for rays in octants {
+            for c in rays.chunks(crate::accel::PACKET) {
+                packet += 1;
+                ao.extend(c.iter().map(|r| BenchRay { packet, ..*r }));
             }
         }
     }

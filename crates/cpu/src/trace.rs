@@ -194,6 +194,77 @@ impl<'a> Tracer<'a> {
         open as f32 / k as f32
     }
 
+    /// [`Tracer::occlusion`] at every point of a block in `need`: each point's rays drawn from
+    /// its own stream in sample order as `occlusion` draws them, but cast in packets of rays of
+    /// one direction octant from all the block's points (up to PACKET rays; a point's 16 rays
+    /// alone fall into ~4 octants of ~4 rays). Each ray's answer does not depend on its packet,
+    /// so A(x) is the same, bit for bit.
+    fn occlusion_block(
+        &self,
+        pl: &PointLanes<{ crate::accel::PACKET }>,
+        need: u32,
+        rngs: &mut [Rng],
+        rays: &mut u64,
+    ) -> [f32; crate::accel::PACKET] {
+        const P: usize = crate::accel::PACKET;
+        let mut a = [1.0f32; P];
+        let k = self.scene.ambient.occlusion_samples;
+        if k == 0 || need == 0 {
+            return a;
+        }
+        let dist = self.scene.ambient.occlusion_distance;
+        let mut blocked = [0u32; P];
+        let mut buckets = [RayPacket::default(); 8];
+        let mut owner = [[0u8; P]; 8];
+        let cast = |b: &mut RayPacket, owner: &[u8; P], blocked: &mut [u32; P], rays: &mut u64| {
+            *rays += b.len as u64;
+            let mut hit = self.world.occluded_packet(b);
+            while hit != 0 {
+                let r = hit.trailing_zeros() as usize;
+                hit &= hit - 1;
+                blocked[owner[r] as usize] += 1;
+            }
+            b.len = 0;
+        };
+        let mut m = need;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let v = |x: &[[f32; P]; 3]| Vec3::new(x[0][i], x[1][i], x[2][i]);
+            let (p, ng, n) = (v(&pl.p), v(&pl.ng), v(&pl.n));
+            let rng = &mut rngs[i];
+            let key = rng.next_u32();
+            for s in 0..k {
+                let u = stratified_2d(s, k, key, rng);
+                let mut d = cosine_hemisphere(n, u);
+                if d.dot(ng) <= 0.0 {
+                    d = d - 2.0 * d.dot(ng) * ng;
+                }
+                let oct =
+                    d.to_array().iter().enumerate().fold(0, |o, (a, c)| o | usize::from(c.is_sign_negative()) << a);
+                let b = &mut buckets[oct];
+                b.set(b.len, self.world.offset(p, ng, d), d, 0.0, dist);
+                owner[oct][b.len] = i as u8;
+                b.len += 1;
+                if b.len == P {
+                    cast(b, &owner[oct], &mut blocked, rays);
+                }
+            }
+        }
+        for (b, owner) in buckets.iter_mut().zip(&owner) {
+            if b.len > 0 {
+                cast(b, owner, &mut blocked, rays);
+            }
+        }
+        let mut m = need;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            a[i] = (k - blocked[i]) as f32 / k as f32;
+        }
+        a
+    }
+
     /// Shades a hit seen along unit `dir` at recursion depth `depth`.
     pub fn shade(&self, hit: &Hit, dir: Vec3, depth: u32, rng: &mut Rng, rays: &mut u64) -> Shaded {
         let mut pt = self.shade_begin(hit, dir, rng, rays);
@@ -537,17 +608,22 @@ impl Tracer<'_> {
         }
         let lane = |x: &[[f32; P]; 3], i: usize| Vec3::new(x[0][i], x[1][i], x[2][i]);
         if self.e_a != Vec3::ZERO {
+            let mut need = 0u32;
             let mut m = hits.hit;
             while m != 0 {
                 let i = m.trailing_zeros() as usize;
                 m &= m - 1;
+                need |= u32::from(self.scene.materials[hits.material[i] as usize].ambient != Vec3::ZERO) << i;
+            }
+            let a = self.occlusion_block(&pl, need, rngs, rays);
+            let mut m = need;
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
                 let mat = &self.scene.materials[hits.material[i] as usize];
-                if mat.ambient != Vec3::ZERO {
-                    let a = self.occlusion(lane(&pl.p, i), lane(&pl.ng, i), lane(&pl.n, i), &mut rngs[i], rays);
-                    let term = Vec3::ZERO + ambient_term(mat, self.convention, self.e_a, self.scene.ambient.color, a);
-                    for c in 0..3 {
-                        acc.ambient[c][i] = term[c];
-                    }
+                let term = Vec3::ZERO + ambient_term(mat, self.convention, self.e_a, self.scene.ambient.color, a[i]);
+                for c in 0..3 {
+                    acc.ambient[c][i] = term[c];
                 }
             }
         }
