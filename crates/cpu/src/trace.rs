@@ -88,6 +88,20 @@ impl<const N: usize> Default for PointLanes<N> {
     }
 }
 
+/// Occlusion ray `s` of `k` around shading normal `n` (geometric normal `ng`): stratified,
+/// cosine-distributed, drawn from `rng` with the point's `key`.
+#[inline(always)]
+fn ao_direction(ng: Vec3, n: Vec3, s: u32, k: u32, key: u32, rng: &mut Rng) -> Vec3 {
+    let d = cosine_hemisphere(n, stratified_2d(s, k, key, rng));
+    if d.dot(ng) <= 0.0 {
+        // A shading normal can tilt the hemisphere below the surface: those rays are blocked
+        // by the surface itself.
+        d - 2.0 * d.dot(ng) * ng
+    } else {
+        d
+    }
+}
+
 impl Shaded {
     pub fn total(&self) -> Vec3 {
         self.emission + self.terms.total() + self.mirror
@@ -176,13 +190,7 @@ impl<'a> Tracer<'a> {
         // groups them by octant); the draws from `rng` come in sample order as ever.
         let mut packet = RayPacket::default();
         for s in 0..k {
-            let u = stratified_2d(s, k, key, rng);
-            let mut d = cosine_hemisphere(n, u);
-            if d.dot(ng) <= 0.0 {
-                // A shading normal can tilt the hemisphere below the surface: those rays are
-                // blocked by the surface itself.
-                d = d - 2.0 * d.dot(ng) * ng;
-            }
+            let d = ao_direction(ng, n, s, k, key, rng);
             packet.set(packet.len, self.world.offset(p, ng, d), d, 0.0, dist);
             packet.len += 1;
             if packet.len == crate::accel::PACKET || s + 1 == k {
@@ -235,11 +243,7 @@ impl<'a> Tracer<'a> {
             let rng = &mut rngs[i];
             let key = rng.next_u32();
             for s in 0..k {
-                let u = stratified_2d(s, k, key, rng);
-                let mut d = cosine_hemisphere(n, u);
-                if d.dot(ng) <= 0.0 {
-                    d = d - 2.0 * d.dot(ng) * ng;
-                }
+                let d = ao_direction(ng, n, s, k, key, rng);
                 let oct =
                     d.to_array().iter().enumerate().fold(0, |o, (a, c)| o | usize::from(c.is_sign_negative()) << a);
                 let b = &mut buckets[oct];
