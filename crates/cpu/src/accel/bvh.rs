@@ -206,6 +206,72 @@ struct RayLanes {
     t_max: [f32; PACKET],
 }
 
+/// The rays of a packet in the watertight test's sheared space, struct-of-arrays: lane `i`
+/// holds ray `i`'s [`RaySpace`] origin along its axes `kx, ky, kz` and its shears
+/// `sx, sy, sz`; `by_axes[c]` the rays whose axes are combination `c` ([`axes_of`]). A leaf is
+/// then tested triangle by triangle against the lanes of the rays that share axes
+/// ([`Bvh::leaf_lanes`]), each lane computing exactly its ray's own test.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+struct SpaceLanes {
+    org: [[f32; PACKET]; 3],
+    shear: [[f32; PACKET]; 3],
+    by_axes: [u32; 6],
+}
+
+/// The watertight test's axes `[kx, ky, kz]` of combination `c`: `kz = c / 2`, and `kx, ky`
+/// the next two axes, swapped where `c` is odd (a negative `d_z`).
+#[inline(always)]
+fn axes_of(c: usize) -> [usize; 3] {
+    let z = c / 2;
+    let (x, y) = ((z + 1) % 3, (z + 2) % 3);
+    if c % 2 == 1 {
+        [y, x, z]
+    } else {
+        [x, y, z]
+    }
+}
+
+/// The best hit so far of each ray of a closest-hit packet, struct-of-arrays: its leaf-order
+/// slot, `u`, `v` (the distance is the lane's `t_max`); `found` has a bit per ray with a hit.
+/// A lane without a hit holds slot 0, which no tie can beat (see [`Bvh::take`]).
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+struct BestLanes {
+    slot: [u32; PACKET],
+    u: [f32; PACKET],
+    v: [f32; PACKET],
+    found: u32,
+}
+
+impl BestLanes {
+    const NONE: BestLanes = BestLanes { slot: [0; PACKET], u: [0.0; PACKET], v: [0.0; PACKET], found: 0 };
+
+    /// Lane `i` as [`Bvh::leaf`] takes it, `t` its `t_max`.
+    #[inline(always)]
+    fn get(&self, i: usize, t: f32) -> Option<(u32, Hit)> {
+        (self.found >> i & 1 != 0).then(|| (self.slot[i], Hit { t, u: self.u[i], v: self.v[i] }))
+    }
+
+    #[inline(always)]
+    fn put(&mut self, i: usize, b: Option<(u32, Hit)>) {
+        if let Some((slot, h)) = b {
+            (self.slot[i], self.u[i], self.v[i]) = (slot, h.u, h.v);
+            self.found |= 1 << i;
+        }
+    }
+}
+
+/// Whether a leaf of `n` triangles is cheaper tested triangle by triangle against the rays'
+/// lanes (a test per triangle and 8-lane group holding a ray) than ray by ray (a test per ray).
+#[inline(always)]
+fn lane_leaf_pays(rays: u32, n: u32) -> bool {
+    let groups = (0..PACKET as u32 / 8).filter(|g| (rays >> (8 * g)) & 0xFF != 0).count() as u32;
+    n * groups * LANE_LEAF_NUM <= rays.count_ones() * LANE_LEAF_DEN
+}
+const LANE_LEAF_NUM: u32 = 1;
+const LANE_LEAF_DEN: u32 = 1;
+
 impl RayLanes {
     /// No rays: every lane misses every box.
     const EMPTY: RayLanes = RayLanes {
@@ -534,7 +600,7 @@ impl Bvh {
             }
             // The NaN guard is a no-op on rays that don't need it, so one packet-wide choice
             // changes no result.
-            let mut best = [None; PACKET];
+            let mut best = BestLanes::NONE;
             match (isa, guard) {
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
@@ -548,8 +614,8 @@ impl Bvh {
                 (_, false) => self.packet_baseline::<false>(p, &mut best),
                 (_, true) => self.packet_baseline::<true>(p, &mut best),
             }
-            for (o, b) in out.iter_mut().zip(best) {
-                *o = b.map(|(slot, h)| {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = best.get(i, p.lanes.t_max[i]).map(|(slot, h)| {
                     let prim = self.blocks[slot as usize / 4].prim[slot as usize % 4];
                     TriHit { t: h.t, prim, u: h.u, v: h.v }
                 });
@@ -1213,12 +1279,12 @@ impl Bvh {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline(never)]
-    unsafe fn packet_avx2<const GUARD: bool>(&self, p: &mut Packet, best: &mut [Option<(u32, Hit)>; PACKET]) {
+    unsafe fn packet_avx2<const GUARD: bool>(&self, p: &mut Packet, best: &mut BestLanes) {
         self.traverse_packet::<GUARD, true>(p, best)
     }
 
     #[inline(never)]
-    fn packet_baseline<const GUARD: bool>(&self, p: &mut Packet, best: &mut [Option<(u32, Hit)>; PACKET]) {
+    fn packet_baseline<const GUARD: bool>(&self, p: &mut Packet, best: &mut BestLanes) {
         self.traverse_packet::<GUARD, false>(p, best)
     }
 
@@ -1226,11 +1292,9 @@ impl Bvh {
     /// children tested per ray (the single-ray slab test), a child visited with the set of
     /// rays that hit it, nearest (by the least entry distance of those rays) first.
     #[inline(always)]
-    fn traverse_packet<const GUARD: bool, const AVX2: bool>(
-        &self,
-        p: &mut Packet,
-        best: &mut [Option<(u32, Hit)>; PACKET],
-    ) {
+    fn traverse_packet<const GUARD: bool, const AVX2: bool>(&self, p: &mut Packet, best: &mut BestLanes) {
+        // Formed at the first leaf that pays for it.
+        let mut space: Option<SpaceLanes> = None;
         let mut stack = [MaybeUninit::<(Entry, u32)>::uninit(); STACK8];
         let mut sp = 0usize;
         let mut cur = (Entry::new(0, 0, 0.0), p.valid);
@@ -1256,13 +1320,21 @@ impl Bvh {
                     sp += 1;
                 }
             } else {
-                let mut m = rays;
+                // The rays not better tested by lanes, one by one.
+                let mut m = if lane_leaf_pays(rays, e.n()) {
+                    let space = space.get_or_insert_with(|| self.space_lanes(p));
+                    self.leaf_lanes::<AVX2>(e, p, space, rays, best)
+                } else {
+                    rays
+                };
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
                     // SAFETY: every ray in `valid` has its `rs` written.
                     let rs = unsafe { p.rs[i].assume_init_ref() };
-                    self.leaf::<false, AVX2>(e, rs, p.lanes.t_min[i], &mut p.lanes.t_max[i], &mut best[i]);
+                    let mut b = best.get(i, p.lanes.t_max[i]);
+                    self.leaf::<false, AVX2>(e, rs, p.lanes.t_min[i], &mut p.lanes.t_max[i], &mut b);
+                    best.put(i, b);
                 }
             }
             if sp == 0 {
@@ -1272,6 +1344,91 @@ impl Bvh {
             // SAFETY: every entry below sp was written before sp passed it.
             cur = unsafe { stack[sp].assume_init() };
         }
+    }
+
+    /// The packet's rays in sheared space by lanes ([`SpaceLanes`]).
+    #[inline(always)]
+    fn space_lanes(&self, p: &Packet) -> SpaceLanes {
+        let mut space = SpaceLanes { org: [[0.0; PACKET]; 3], shear: [[0.0; PACKET]; 3], by_axes: [0; 6] };
+        let mut m = p.valid;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            // SAFETY: every ray in `valid` has its `rs` written.
+            let rs = unsafe { p.rs[i].assume_init_ref() };
+            let k = [rs.kx as usize, rs.ky as usize, rs.kz as usize];
+            let c = 2 * k[2] + usize::from(k[0] != (k[2] + 1) % 3);
+            space.by_axes[c] |= 1 << i;
+            for (row, &ka) in space.org.iter_mut().zip(&k) {
+                row[i] = rs.org[ka];
+            }
+            (space.shear[0][i], space.shear[1][i], space.shear[2][i]) = (rs.sx, rs.sy, rs.sz);
+        }
+        space
+    }
+
+    /// The part of a closest-hit packet's visit of leaf `e` with the rays `rays` that is
+    /// cheaper triangle by triangle against the rays' lanes: for each group of rays sharing
+    /// their axes where that pays ([`lane_leaf_pays`]), each lane computes exactly
+    /// [`Tri4::candidates`] of its ray and keeps the least `(t, slot)` as [`Bvh::take`] does
+    /// (the best hit does not depend on the order in which a ray meets the candidates); lanes
+    /// that need the scalar test's fallback get it. Returns the rays left to test one by one.
+    /// (Any-hit packets gain nothing from it: their rays stop at their first hit, which the
+    /// ray-by-ray test of a leaf's eight triangles at once finds sooner; measured.)
+    #[inline(always)]
+    fn leaf_lanes<const AVX2: bool>(
+        &self,
+        e: Entry,
+        p: &mut Packet,
+        space: &SpaceLanes,
+        rays: u32,
+        best: &mut BestLanes,
+    ) -> u32 {
+        let (first, n) = (e.a() as usize, e.n() as usize);
+        let mut rest = rays;
+        for (c, &group) in space.by_axes.iter().enumerate() {
+            let g = rays & group;
+            if g == 0 || !lane_leaf_pays(g, n as u32) {
+                continue;
+            }
+            rest &= !g;
+            let k = axes_of(c);
+            for s in 0..n {
+                let blk = &self.blocks[first + s / 4];
+                let l = s % 4;
+                // Vertex j along the sheared space's axes.
+                let tri: [[f32; 3]; 3] = std::array::from_fn(|j| std::array::from_fn(|a| blk.v[j][k[a]][l]));
+                let slot = (first * 4 + s) as u32;
+                let lanes = &mut p.lanes;
+                #[cfg(target_arch = "x86_64")]
+                let slow = if AVX2 {
+                    // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
+                    unsafe { lanes_tri_avx2(space, &tri, slot, g, &lanes.t_min, &mut lanes.t_max, best) }
+                } else {
+                    lanes_tri(space, &tri, slot, g, &lanes.t_min, &mut lanes.t_max, best)
+                };
+                #[cfg(not(target_arch = "x86_64"))]
+                let slow = lanes_tri(space, &tri, slot, g, &lanes.t_min, &mut lanes.t_max, best);
+                let mut m = slow;
+                while m != 0 {
+                    let i = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    // SAFETY: every ray in `valid` (and `rays`) has its `rs` written.
+                    let rs = unsafe { p.rs[i].assume_init_ref() };
+                    let t_hi = &mut p.lanes.t_max[i];
+                    let found = best.found >> i & 1 != 0;
+                    // Up to and including t_hi (ties), as the fast lanes.
+                    let hi = if found { t_hi.next_up() } else { *t_hi };
+                    if let Some(h) = triangle::intersect(rs, &blk.lane(l), p.lanes.t_min[i], hi) {
+                        if h.t < *t_hi || (found && h.t == *t_hi && slot < best.slot[i]) {
+                            *t_hi = h.t;
+                            best.put(i, Some((slot, h)));
+                        }
+                    }
+                }
+            }
+        }
+        rest
     }
 
     /// The any-hit packet traversal compiled for AVX2.
@@ -1517,6 +1674,181 @@ impl Bvh {
         }
         found
     }
+}
+
+/// The watertight test of one triangle (`tri[j]`: vertex j along the sheared space's axes)
+/// against the four lanes of quad `q`, with per lane exactly the operations of
+/// [`Tri4::candidates`] for that ray against `[t_min, t_hi]`: `t`, `u`, `v`, and the lanes
+/// hit by the `f32` path (`fast`) and those that need the scalar test's fallback (`slow`), as
+/// bits of the quad.
+#[inline(always)]
+fn quad_candidates(
+    space: &SpaceLanes,
+    tri: &[[f32; 3]; 3],
+    q: usize,
+    t_min: Vec4,
+    t_hi: Vec4,
+) -> (Vec4, Vec4, Vec4, u32, u32) {
+    let r = 4 * q..4 * q + 4;
+    let ld = |x: &[f32; PACKET]| Vec4::from_slice(&x[r.clone()]);
+    let (ox, oy, oz) = (ld(&space.org[0]), ld(&space.org[1]), ld(&space.org[2]));
+    let (sx, sy, sz) = (ld(&space.shear[0]), ld(&space.shear[1]), ld(&space.shear[2]));
+    let sheared = |j: usize| {
+        let z = Vec4::splat(tri[j][2]) - oz;
+        ((Vec4::splat(tri[j][0]) - ox) - sx * z, (Vec4::splat(tri[j][1]) - oy) - sy * z, z)
+    };
+    let (ax, ay, az) = sheared(0);
+    let (bx, by, bz) = sheared(1);
+    let (cx, cy, cz) = sheared(2);
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    let zero = Vec4::ZERO;
+    let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
+    let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
+    let keep = !(neg & pos);
+    let det = u + v + w;
+    let finite = |x: Vec4| x.abs().cmplt(Vec4::INFINITY);
+    let exact = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero) | !finite(det);
+    let inv_det = Vec4::ONE / det;
+    let t = (u * az + v * bz + w * cz) * sz * inv_det;
+    let in_range = t.cmpgt(t_min) & t.cmple(t_hi);
+    let fast = (keep & !exact & in_range).bitmask();
+    let slow = (keep & (exact | (!in_range & !finite(t)))).bitmask();
+    (t, v * inv_det, w * inv_det, fast, slow)
+}
+
+/// One triangle (`tri[j]`: vertex j along the sheared space's axes, leaf-order `slot`)
+/// against the rays `rays` of a packet's lanes ([`quad_candidates`]): a fast hit that beats
+/// the lane's best (`t < t_max`, or a tie with a lower slot) becomes it. Returns the lanes
+/// that need the scalar test's fallback.
+#[inline(always)]
+fn lanes_tri(
+    space: &SpaceLanes,
+    tri: &[[f32; 3]; 3],
+    slot: u32,
+    rays: u32,
+    t_min: &[f32; PACKET],
+    t_max: &mut [f32; PACKET],
+    best: &mut BestLanes,
+) -> u32 {
+    let mut slow_all = 0;
+    for q in 0..PACKET / 4 {
+        let qm = (rays >> (4 * q)) & 0xF;
+        if qm == 0 {
+            continue;
+        }
+        let r = 4 * q..4 * q + 4;
+        let (lo, hi) = (Vec4::from_slice(&t_min[r.clone()]), Vec4::from_slice(&t_max[r]));
+        let (t, u, v, fast, slow) = quad_candidates(space, tri, q, lo, hi);
+        slow_all |= (slow & qm) << (4 * q);
+        let fast = fast & qm;
+        if fast == 0 {
+            continue;
+        }
+        let (ta, ua, va) = (t.to_array(), u.to_array(), v.to_array());
+        for l in 0..4 {
+            let i = 4 * q + l;
+            if fast >> l & 1 != 0 && (ta[l] < t_max[i] || (ta[l] == t_max[i] && slot < best.slot[i])) {
+                t_max[i] = ta[l];
+                (best.slot[i], best.u[i], best.v[i]) = (slot, ua[l], va[l]);
+                best.found |= 1 << i;
+            }
+        }
+    }
+    slow_all
+}
+
+/// [`lanes_tri`] eight lanes an instruction; the same results lane by lane.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn lanes_tri_avx2(
+    space: &SpaceLanes,
+    tri: &[[f32; 3]; 3],
+    slot: u32,
+    rays: u32,
+    t_min: &[f32; PACKET],
+    t_max: &mut [f32; PACKET],
+    best: &mut BestLanes,
+) -> u32 {
+    use std::arch::x86_64::*;
+    let mut slow_all = 0;
+    let ones = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+    let zero = _mm256_setzero_ps();
+    let slot_v = _mm256_set1_epi32(slot as i32);
+    for g in 0..PACKET / 8 {
+        let gm = (rays >> (8 * g)) & 0xFF;
+        if gm == 0 {
+            continue;
+        }
+        // SAFETY: every array is 32-byte aligned (the structs are) and 32 lanes long, so each
+        // 8-lane group starts on a 32-byte boundary; `t_min`/`t_max` are `RayLanes` rows.
+        unsafe {
+            let ld = |x: &[f32; PACKET]| _mm256_load_ps(x.as_ptr().add(8 * g));
+            let (ox, oy, oz) = (ld(&space.org[0]), ld(&space.org[1]), ld(&space.org[2]));
+            let (sx, sy, sz) = (ld(&space.shear[0]), ld(&space.shear[1]), ld(&space.shear[2]));
+            let sheared = |j: usize| {
+                let z = _mm256_sub_ps(_mm256_set1_ps(tri[j][2]), oz);
+                let x = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(tri[j][0]), ox), _mm256_mul_ps(sx, z));
+                let y = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(tri[j][1]), oy), _mm256_mul_ps(sy, z));
+                (x, y, z)
+            };
+            let (ax, ay, az) = sheared(0);
+            let (bx, by, bz) = sheared(1);
+            let (cx, cy, cz) = sheared(2);
+            let u = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
+            let v = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
+            let w = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
+            let lt = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(a, zero);
+            let gt = |a: __m256| _mm256_cmp_ps::<_CMP_GT_OQ>(a, zero);
+            let eq = |a: __m256| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, zero);
+            let neg = _mm256_or_ps(_mm256_or_ps(lt(u), lt(v)), lt(w));
+            let pos = _mm256_or_ps(_mm256_or_ps(gt(u), gt(v)), gt(w));
+            let det = _mm256_add_ps(_mm256_add_ps(u, v), w);
+            let abs = |a: __m256| _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)));
+            let finite = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(abs(a), _mm256_set1_ps(f32::INFINITY));
+            let exact = _mm256_or_ps(_mm256_or_ps(_mm256_or_ps(eq(u), eq(v)), eq(w)), _mm256_xor_ps(finite(det), ones));
+            let inv_det = _mm256_div_ps(_mm256_set1_ps(1.0), det);
+            let num = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(u, az), _mm256_mul_ps(v, bz)), _mm256_mul_ps(w, cz));
+            let t = _mm256_mul_ps(_mm256_mul_ps(num, sz), inv_det);
+            let t_hi = ld(t_max);
+            let in_range =
+                _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(t, ld(t_min)), _mm256_cmp_ps::<_CMP_LE_OQ>(t, t_hi));
+            let keep = _mm256_andnot_ps(_mm256_and_ps(neg, pos), ones);
+            let fast = _mm256_and_ps(_mm256_andnot_ps(exact, keep), in_range);
+            let slow =
+                _mm256_and_ps(keep, _mm256_or_ps(exact, _mm256_andnot_ps(_mm256_or_ps(in_range, finite(t)), ones)));
+            slow_all |= (_mm256_movemask_ps(slow) as u32 & gm) << (8 * g);
+            let before = _mm256_cmp_ps::<_CMP_LT_OQ>(t, t_hi);
+            // better = t < t_hi || (t == t_hi && slot < best slot): slots are below 2^31.
+            let best_slot = _mm256_load_si256(best.slot.as_ptr().add(8 * g) as *const __m256i);
+            let tie = _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_EQ_OQ>(t, t_hi),
+                _mm256_castsi256_ps(_mm256_cmpgt_epi32(best_slot, slot_v)),
+            );
+            let better = _mm256_and_ps(fast, _mm256_or_ps(before, tie));
+            let tm = _mm256_movemask_ps(better) as u32 & gm;
+            if tm == 0 {
+                continue;
+            }
+            let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+            let active = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(tm as i32), bits), bits);
+            let take = _mm256_castsi256_ps(active);
+            let keep_t = |old: __m256, new: __m256| _mm256_blendv_ps(old, new, take);
+            _mm256_store_ps(t_max.as_mut_ptr().add(8 * g), keep_t(t_hi, t));
+            let (bu, bv) = (ld(&best.u), ld(&best.v));
+            _mm256_store_ps(best.u.as_mut_ptr().add(8 * g), keep_t(bu, _mm256_mul_ps(v, inv_det)));
+            _mm256_store_ps(best.v.as_mut_ptr().add(8 * g), keep_t(bv, _mm256_mul_ps(w, inv_det)));
+            let ns = _mm256_blendv_epi8(best_slot, slot_v, active);
+            _mm256_store_si256(best.slot.as_mut_ptr().add(8 * g) as *mut __m256i, ns);
+            best.found |= tm << (8 * g);
+        }
+    }
+    slow_all
 }
 
 /// Largest component (no NaN handling: callers pass none).
