@@ -1808,6 +1808,12 @@ unsafe fn lanes_tri_avx2(
             let eq = |a: __m256| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, zero);
             let neg = _mm256_or_ps(_mm256_or_ps(lt(u), lt(v)), lt(w));
             let pos = _mm256_or_ps(_mm256_or_ps(gt(u), gt(v)), gt(w));
+            let keep = _mm256_andnot_ps(_mm256_and_ps(neg, pos), ones);
+            // Most rays pass a triangle by: edge functions of both signs, neither a hit nor a
+            // fallback; then the division and the rest are skipped.
+            if _mm256_movemask_ps(keep) as u32 & gm == 0 {
+                continue;
+            }
             let det = _mm256_add_ps(_mm256_add_ps(u, v), w);
             let abs = |a: __m256| _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)));
             let finite = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(abs(a), _mm256_set1_ps(f32::INFINITY));
@@ -1818,7 +1824,6 @@ unsafe fn lanes_tri_avx2(
             let t_hi = ld(t_max);
             let in_range =
                 _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(t, ld(t_min)), _mm256_cmp_ps::<_CMP_LE_OQ>(t, t_hi));
-            let keep = _mm256_andnot_ps(_mm256_and_ps(neg, pos), ones);
             let fast = _mm256_and_ps(_mm256_andnot_ps(exact, keep), in_range);
             let slow =
                 _mm256_and_ps(keep, _mm256_or_ps(exact, _mm256_andnot_ps(_mm256_or_ps(in_range, finite(t)), ones)));

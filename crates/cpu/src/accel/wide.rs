@@ -304,6 +304,10 @@ pub(crate) struct Candidates {
     pub v: [f32; 8],
 }
 
+impl Candidates {
+    const NONE: Candidates = Candidates { fast: 0, slow: 0, t: [0.0; 8], u: [0.0; 8], v: [0.0; 8] };
+}
+
 impl Tri4 {
     pub fn lane(&self, k: usize) -> TriVerts {
         std::array::from_fn(|j| std::array::from_fn(|a| self.v[j][a].to_array()[k]))
@@ -386,6 +390,11 @@ impl Tri4 {
         let eq = |a: __m256| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, zero);
         let neg = _mm256_or_ps(_mm256_or_ps(lt(u), lt(v)), lt(w));
         let pos = _mm256_or_ps(_mm256_or_ps(gt(u), gt(v)), gt(w));
+        // Most triangles of a leaf miss: edge functions of both signs, neither a hit nor a
+        // fallback; then the division and the rest are skipped.
+        if _mm256_movemask_ps(_mm256_andnot_ps(_mm256_and_ps(neg, pos), all_ones())) as u32 & valid == 0 {
+            return Candidates::NONE;
+        }
         let det = _mm256_add_ps(_mm256_add_ps(u, v), w);
         let abs = |a: __m256| _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)));
         let finite = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(abs(a), _mm256_set1_ps(f32::INFINITY));
