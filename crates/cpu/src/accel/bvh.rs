@@ -168,6 +168,8 @@ struct Packet {
     /// The rays' slab-test constants by lane; for closest hits `lanes.t_max` is each ray's
     /// current `t_hi` (its best hit so far).
     lanes: RayLanes,
+    /// The rays in the triangle test's sheared space by lanes (written with `rs`).
+    space: SpaceLanes,
     valid: u32,
     /// The bundle's interval bound, where its rays share direction signs (and with them
     /// which plane of each axis is near, so that the lanes can be tested together).
@@ -217,6 +219,22 @@ struct SpaceLanes {
     org: [[f32; PACKET]; 3],
     shear: [[f32; PACKET]; 3],
     by_axes: [u32; 6],
+}
+
+impl SpaceLanes {
+    const EMPTY: SpaceLanes = SpaceLanes { org: [[0.0; PACKET]; 3], shear: [[0.0; PACKET]; 3], by_axes: [0; 6] };
+
+    /// Lane `i` := the ray of `rs`.
+    #[inline(always)]
+    #[cfg(test)]
+    fn set(&mut self, i: usize, rs: &RaySpace) {
+        let k = [rs.kx as usize, rs.ky as usize, rs.kz as usize];
+        self.by_axes[2 * k[2] + usize::from(k[0] != (k[2] + 1) % 3)] |= 1 << i;
+        for (row, &ka) in self.org.iter_mut().zip(&k) {
+            row[i] = rs.org[ka];
+        }
+        (self.shear[0][i], self.shear[1][i], self.shear[2][i]) = (rs.sx, rs.sy, rs.sz);
+    }
 }
 
 /// The watertight test's axes `[kx, ky, kz]` of combination `c`: `kz = c / 2`, and `kx, ky`
@@ -368,6 +386,7 @@ impl Packet {
         rs: [const { MaybeUninit::uninit() }; PACKET],
         tr: [const { MaybeUninit::uninit() }; PACKET],
         lanes: RayLanes::EMPTY,
+        space: SpaceLanes::EMPTY,
         valid: 0,
         ia: None,
         t_min_lo: f32::INFINITY,
@@ -379,6 +398,7 @@ impl Packet {
     #[inline(always)]
     fn clear(&mut self) {
         self.valid = 0;
+        self.space.by_axes = [0; 6];
         self.ia = None;
         (self.t_min_lo, self.t_max_hi) = (f32::INFINITY, f32::NEG_INFINITY);
     }
@@ -755,6 +775,9 @@ impl Bvh {
             let (x, y) = if dz < 0.0 { (y, x) } else { (x, y) };
             (kz[j], swap[j], dz_ok[j]) = (z, dz < 0.0, dz != 0.0);
             (shear[0][j], shear[1][j], sz[j]) = (pick(&d, x) / dz, pick(&d, y) / dz, pick(&inv, z));
+            let sp = &mut p.space;
+            (sp.org[0][j], sp.org[1][j], sp.org[2][j]) = (pick(&o, x), pick(&o, y), pick(&o, z));
+            (sp.shear[0][j], sp.shear[1][j], sp.shear[2][j]) = (shear[0][j], shear[1][j], sz[j]);
         }
         const AXES: [Axis; 3] = [Axis::X, Axis::Y, Axis::Z];
         let mut guard = false;
@@ -797,6 +820,7 @@ impl Bvh {
             };
             guard |= nan[i];
             by_sign[sg as usize] |= 1 << i;
+            p.space.by_axes[2 * z + usize::from(swap[i])] |= 1 << i;
             let (on, of, inv) =
                 (Vec3A::from_array(tr.org_near), Vec3A::from_array(tr.org_far), Vec3A::from_array(tr.inv));
             (near_lo, near_hi) = (near_lo.min(on), near_hi.max(on));
@@ -868,6 +892,7 @@ impl Bvh {
             (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
             (t_lo, t_hi) = (t_lo.min(rays.t_min[i]), t_hi.max(rays.t_max[i]));
             p.lanes.set(i, &tr, rays.t_min[i], rays.t_max[i]);
+            p.space.set(i, &rs);
             p.valid |= 1 << i;
             p.rs[i].write(rs);
             p.tr[i].write(tr);
@@ -1293,8 +1318,6 @@ impl Bvh {
     /// rays that hit it, nearest (by the least entry distance of those rays) first.
     #[inline(always)]
     fn traverse_packet<const GUARD: bool, const AVX2: bool>(&self, p: &mut Packet, best: &mut BestLanes) {
-        // Formed at the first leaf that pays for it.
-        let mut space: Option<SpaceLanes> = None;
         let mut stack = [MaybeUninit::<(Entry, u32)>::uninit(); STACK8];
         let mut sp = 0usize;
         let mut cur = (Entry::new(0, 0, 0.0), p.valid);
@@ -1321,12 +1344,7 @@ impl Bvh {
                 }
             } else {
                 // The rays not better tested by lanes, one by one.
-                let mut m = if lane_leaf_pays(rays, e.n()) {
-                    let space = space.get_or_insert_with(|| self.space_lanes(p));
-                    self.leaf_lanes::<AVX2>(e, p, space, rays, best)
-                } else {
-                    rays
-                };
+                let mut m = if lane_leaf_pays(rays, e.n()) { self.leaf_lanes::<AVX2>(e, p, rays, best) } else { rays };
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
@@ -1346,27 +1364,6 @@ impl Bvh {
         }
     }
 
-    /// The packet's rays in sheared space by lanes ([`SpaceLanes`]).
-    #[inline(always)]
-    fn space_lanes(&self, p: &Packet) -> SpaceLanes {
-        let mut space = SpaceLanes { org: [[0.0; PACKET]; 3], shear: [[0.0; PACKET]; 3], by_axes: [0; 6] };
-        let mut m = p.valid;
-        while m != 0 {
-            let i = m.trailing_zeros() as usize;
-            m &= m - 1;
-            // SAFETY: every ray in `valid` has its `rs` written.
-            let rs = unsafe { p.rs[i].assume_init_ref() };
-            let k = [rs.kx as usize, rs.ky as usize, rs.kz as usize];
-            let c = 2 * k[2] + usize::from(k[0] != (k[2] + 1) % 3);
-            space.by_axes[c] |= 1 << i;
-            for (row, &ka) in space.org.iter_mut().zip(&k) {
-                row[i] = rs.org[ka];
-            }
-            (space.shear[0][i], space.shear[1][i], space.shear[2][i]) = (rs.sx, rs.sy, rs.sz);
-        }
-        space
-    }
-
     /// The part of a closest-hit packet's visit of leaf `e` with the rays `rays` that is
     /// cheaper triangle by triangle against the rays' lanes: for each group of rays sharing
     /// their axes where that pays ([`lane_leaf_pays`]), each lane computes exactly
@@ -1376,14 +1373,8 @@ impl Bvh {
     /// (Any-hit packets gain nothing from it: their rays stop at their first hit, which the
     /// ray-by-ray test of a leaf's eight triangles at once finds sooner; measured.)
     #[inline(always)]
-    fn leaf_lanes<const AVX2: bool>(
-        &self,
-        e: Entry,
-        p: &mut Packet,
-        space: &SpaceLanes,
-        rays: u32,
-        best: &mut BestLanes,
-    ) -> u32 {
+    fn leaf_lanes<const AVX2: bool>(&self, e: Entry, p: &mut Packet, rays: u32, best: &mut BestLanes) -> u32 {
+        let Packet { space, lanes, rs, .. } = p;
         let (first, n) = (e.a() as usize, e.n() as usize);
         let mut rest = rays;
         for (c, &group) in space.by_axes.iter().enumerate() {
@@ -1399,7 +1390,6 @@ impl Bvh {
                 // Vertex j along the sheared space's axes.
                 let tri: [[f32; 3]; 3] = std::array::from_fn(|j| std::array::from_fn(|a| blk.v[j][k[a]][l]));
                 let slot = (first * 4 + s) as u32;
-                let lanes = &mut p.lanes;
                 #[cfg(target_arch = "x86_64")]
                 let slow = if AVX2 {
                     // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
@@ -1414,12 +1404,12 @@ impl Bvh {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
                     // SAFETY: every ray in `valid` (and `rays`) has its `rs` written.
-                    let rs = unsafe { p.rs[i].assume_init_ref() };
-                    let t_hi = &mut p.lanes.t_max[i];
+                    let rs = unsafe { rs[i].assume_init_ref() };
+                    let t_hi = &mut lanes.t_max[i];
                     let found = best.found >> i & 1 != 0;
                     // Up to and including t_hi (ties), as the fast lanes.
                     let hi = if found { t_hi.next_up() } else { *t_hi };
-                    if let Some(h) = triangle::intersect(rs, &blk.lane(l), p.lanes.t_min[i], hi) {
+                    if let Some(h) = triangle::intersect(rs, &blk.lane(l), lanes.t_min[i], hi) {
                         if h.t < *t_hi || (found && h.t == *t_hi && slot < best.slot[i]) {
                             *t_hi = h.t;
                             best.put(i, Some((slot, h)));
@@ -2418,6 +2408,7 @@ mod tests {
             return;
         }
         assert_eq!(format!("{:?}", a.ia), format!("{:?}", b.ia), "{isa:?}: bundle");
+        assert_eq!(a.space.by_axes, b.space.by_axes, "{isa:?}: rays by the triangle test's axes");
         assert_eq!((a.t_min_lo.to_bits(), a.t_max_hi.to_bits()), (b.t_min_lo.to_bits(), b.t_max_hi.to_bits()));
         let mut m = a.valid;
         while m != 0 {
@@ -2428,6 +2419,8 @@ mod tests {
                 (v, l.t_min[i].to_bits(), l.t_max[i].to_bits())
             };
             assert_eq!(lane(&a.lanes), lane(&b.lanes), "{isa:?}: lanes of ray {i}");
+            let space = |s: &SpaceLanes| [s.org, s.shear].map(|x| [x[0][i], x[1][i], x[2][i]].map(f32::to_bits));
+            assert_eq!(space(&a.space), space(&b.space), "{isa:?}: sheared-space lanes of ray {i}");
             // SAFETY: `valid` lanes are written.
             let (ra, rb) = unsafe { (a.rs[i].assume_init_ref(), b.rs[i].assume_init_ref()) };
             let (ta, tb) = unsafe { (a.tr[i].assume_init_ref(), b.tr[i].assume_init_ref()) };
