@@ -431,6 +431,12 @@ impl Packet {
 /// ([`IaBundle::test8`], about three single-ray tests' work) rather than ray by ray.
 const IA_MIN_RAYS: u32 = 3;
 
+/// [`IA_MIN_RAYS`] at a node of an any-hit packet. Its rays spread more (ambient-occlusion
+/// rays from a block's points): the bound is loose, and the children it lets through are each
+/// tested on all the lanes; ray by ray pays below more rays (AO rays +5 % on the bunny and
+/// the 1M-triangle sphere at 9 against 3, primary rays 4–8 % slower at 9: kept at 3 for them).
+const IA_MIN_RAYS_ANY: u32 = 9;
+
 /// Bits of [`Entry::r`] for `a`; `n <= MAX_LEAF < 16` takes the top four.
 const REF_BITS: u32 = 28;
 
@@ -901,10 +907,11 @@ impl Bvh {
     }
 
     /// Which of the packet's rays `rays` enter each child of `node`, and the children's entry
-    /// distances where `NEAR` (for ordering; a lower bound of the rays'). With a bundle bound and enough
-    /// rays: one conservative test for the whole packet, then each child it hits against all
-    /// the rays' lanes at once (each lane exactly its ray's own test); otherwise each ray's
-    /// own test of the node.
+    /// distances where `NEAR` (for ordering; a lower bound of the rays'). With a bundle bound
+    /// and enough rays ([`IA_MIN_RAYS`]; [`IA_MIN_RAYS_ANY`] without `NEAR`, i.e. any hit):
+    /// one conservative test for the whole packet, then each child it hits against all the
+    /// rays' lanes at once (each lane exactly its ray's own test); otherwise each ray's own
+    /// test of the node.
     #[inline(always)]
     fn children<const GUARD: bool, const AVX2: bool, const NEAR: bool>(
         &self,
@@ -913,7 +920,8 @@ impl Bvh {
         rays: u32,
     ) -> ([u32; WIDTH], [f32; WIDTH]) {
         let mut child_rays = [0u32; WIDTH];
-        if let Some(ia) = p.ia.as_ref().filter(|_| rays.count_ones() >= IA_MIN_RAYS) {
+        let min = if NEAR { IA_MIN_RAYS } else { IA_MIN_RAYS_ANY };
+        if let Some(ia) = p.ia.as_ref().filter(|_| rays.count_ones() >= min) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
             let (mut hit, t_near) = if AVX2 {
