@@ -306,24 +306,6 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                 })
                 .sum::<usize>()
         };
-        if std::env::var("ILLUM_RENDER_ONLY").is_ok() {
-            for _ in 0..30 {
-                let _ = render(scene, &world, &RenderOptions { threads, ..Default::default() });
-            }
-            std::process::exit(0);
-        }
-        if std::env::var("ILLUM_PRIMARY_ONLY").is_ok() {
-            for _ in 0..60 {
-                closest_packets(&primary);
-            }
-            std::process::exit(0);
-        }
-        if std::env::var("ILLUM_SHADOW_ONLY").is_ok() {
-            for _ in 0..40 {
-                any_packets(&shadow, &shadow_chunks);
-            }
-            std::process::exit(0);
-        }
         let primary_single_mrays = mrays(primary.len(), time(runs, || closest(&primary)));
         let shadow_single_mrays = mrays(shadow.len(), time(runs, || any(&shadow)));
         let ao_single_mrays = mrays(ao.len(), time(runs, || any(&ao)));
