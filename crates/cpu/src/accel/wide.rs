@@ -334,6 +334,10 @@ impl Tri4 {
         let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
         let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
         let keep = !(neg & pos);
+        // As in `candidates8_avx2`: no lane past the edge test, no division.
+        if keep.bitmask() & valid == 0 {
+            return Candidates::NONE;
+        }
         let det = u + v + w;
         let finite = |x: Vec4| x.abs().cmplt(Vec4::INFINITY);
         let exact = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero) | !finite(det);
