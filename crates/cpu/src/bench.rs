@@ -189,6 +189,73 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
     (primary, shadow, ao)
 }
 
+/// The hits of `rays` cast in packets of [`crate::accel::PACKET`] from their first ray's
+/// origin with [`World::intersect_lanes`], compiled as the trace engine compiles its call
+/// (inside its AVX2 block shading where the CPU has AVX2), so that the figure is the
+/// renderer's own.
+fn primary_packets(world: &World, rays: &[BenchRay]) -> usize {
+    #[inline(always)]
+    fn cast(world: &World, rays: &[BenchRay]) -> usize {
+        let mut hits = 0;
+        let mut out = crate::world::HitLanes::default();
+        let mut dirs = [Vec3::ZERO; crate::accel::PACKET];
+        for p in rays.chunks(crate::accel::PACKET) {
+            for (d, r) in dirs.iter_mut().zip(p) {
+                *d = r.dir;
+            }
+            world.intersect_lanes(p[0].origin, &dirs[..p.len()], 0.0, f32::INFINITY, &mut out);
+            hits += out.hit.count_ones() as usize;
+        }
+        hits
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        /// # Safety
+        /// The CPU must support AVX2.
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2(world: &World, rays: &[BenchRay]) -> usize {
+            cast(world, rays)
+        }
+        // SAFETY: the CPU supports AVX2.
+        return unsafe { avx2(world, rays) };
+    }
+    cast(world, rays)
+}
+
+/// The occluded rays of `rays` cast in their packets (runs of one `packet` id, at most
+/// [`crate::accel::PACKET`] rays) with [`World::occluded_packet`], compiled as the trace
+/// engine compiles its shadow and occlusion rays (inside its AVX2 block shading where the CPU
+/// has AVX2).
+fn occluded_packets(world: &World, rays: &[BenchRay]) -> usize {
+    #[inline(always)]
+    fn cast(world: &World, rays: &[BenchRay]) -> usize {
+        let mut hits = 0;
+        for run in rays.chunk_by(|a, b| a.packet == b.packet) {
+            for p in run.chunks(crate::accel::PACKET) {
+                let mut packet = crate::accel::RayPacket::default();
+                for (i, r) in p.iter().enumerate() {
+                    packet.set(i, r.origin, r.dir, 0.0, r.t_max);
+                }
+                packet.len = p.len();
+                hits += world.occluded_lanes(&packet, u32::MAX >> (32 - p.len())).count_ones() as usize;
+            }
+        }
+        hits
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        /// # Safety
+        /// The CPU must support AVX2.
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2(world: &World, rays: &[BenchRay]) -> usize {
+            cast(world, rays)
+        }
+        // SAFETY: the CPU supports AVX2.
+        return unsafe { avx2(world, rays) };
+    }
+    cast(world, rays)
+}
+
 /// The scene's finite surfaces as triangles (quads split in two), for the triangle-only baseline.
 fn scene_triangles(scene: &Scene) -> Vec<[Vec3; 3]> {
     let mut tris = Vec::new();
@@ -256,23 +323,8 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                 .sum::<usize>()
         };
         // Runs of PACKET rays from one origin (every primary ray starts at the camera).
-        let closest_packets = |rays: &[BenchRay]| {
-            rays.par_chunks(CHUNK)
-                .map(|c| {
-                    let mut hits = 0;
-                    let mut out = crate::world::HitLanes::default();
-                    let mut dirs = [Vec3::ZERO; crate::accel::PACKET];
-                    for p in c.chunks(crate::accel::PACKET) {
-                        for (d, r) in dirs.iter_mut().zip(p) {
-                            *d = r.dir;
-                        }
-                        world.intersect_lanes(p[0].origin, &dirs[..p.len()], 0.0, f32::INFINITY, &mut out);
-                        hits += out.hit.count_ones() as usize;
-                    }
-                    hits
-                })
-                .sum::<usize>()
-        };
+        let closest_packets =
+            |rays: &[BenchRay]| rays.par_chunks(CHUNK).map(|c| primary_packets(&world, c)).sum::<usize>();
         // Shadow and AO rays in their packets (runs of one `packet` id, at most PACKET rays),
         // as the frame casts them; chunks for the threads start at packet boundaries.
         let chunks = |rays: &[BenchRay]| -> Vec<std::ops::Range<usize>> {
@@ -288,23 +340,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
         };
         let (shadow_chunks, ao_chunks) = (chunks(&shadow), chunks(&ao));
         let any_packets = |rays: &[BenchRay], chunks: &[std::ops::Range<usize>]| {
-            chunks
-                .par_iter()
-                .map(|c| {
-                    let mut hits = 0;
-                    for run in rays[c.clone()].chunk_by(|a, b| a.packet == b.packet) {
-                        for p in run.chunks(crate::accel::PACKET) {
-                            let mut packet = crate::accel::RayPacket::default();
-                            for (i, r) in p.iter().enumerate() {
-                                packet.set(i, r.origin, r.dir, 0.0, r.t_max);
-                            }
-                            packet.len = p.len();
-                            hits += world.occluded_packet(&packet).count_ones() as usize;
-                        }
-                    }
-                    hits
-                })
-                .sum::<usize>()
+            chunks.par_iter().map(|c| occluded_packets(&world, &rays[c.clone()])).sum::<usize>()
         };
         let primary_single_mrays = mrays(primary.len(), time(runs, || closest(&primary)));
         let shadow_single_mrays = mrays(shadow.len(), time(runs, || any(&shadow)));
