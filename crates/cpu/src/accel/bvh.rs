@@ -35,7 +35,7 @@
 use std::mem::MaybeUninit;
 
 use super::triangle::{self, Axis, Hit, RaySpace, TriVerts};
-use super::wide::{Candidates, IaBundle, Node8, TravRay, Tri4, WIDTH};
+use super::wide::{watertight4, Candidates, IaBundle, Node8, TravRay, Tri4, WIDTH};
 use super::{Ray, RayPacket, TriHit};
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
@@ -1674,48 +1674,6 @@ impl Bvh {
     }
 }
 
-/// The watertight test of one triangle (`tri[j]`: vertex j along the sheared space's axes)
-/// against the four lanes of quad `q`, with per lane exactly the operations of
-/// [`Tri4::candidates`] for that ray against `[t_min, t_hi]`: `t`, `u`, `v`, and the lanes
-/// hit by the `f32` path (`fast`) and those that need the scalar test's fallback (`slow`), as
-/// bits of the quad.
-#[inline(always)]
-fn quad_candidates(
-    space: &SpaceLanes,
-    tri: &[[f32; 3]; 3],
-    q: usize,
-    t_min: Vec4,
-    t_hi: Vec4,
-) -> (Vec4, Vec4, Vec4, u32, u32) {
-    let r = 4 * q..4 * q + 4;
-    let ld = |x: &[f32; PACKET]| Vec4::from_slice(&x[r.clone()]);
-    let (ox, oy, oz) = (ld(&space.org[0]), ld(&space.org[1]), ld(&space.org[2]));
-    let (sx, sy, sz) = (ld(&space.shear[0]), ld(&space.shear[1]), ld(&space.shear[2]));
-    let sheared = |j: usize| {
-        let z = Vec4::splat(tri[j][2]) - oz;
-        ((Vec4::splat(tri[j][0]) - ox) - sx * z, (Vec4::splat(tri[j][1]) - oy) - sy * z, z)
-    };
-    let (ax, ay, az) = sheared(0);
-    let (bx, by, bz) = sheared(1);
-    let (cx, cy, cz) = sheared(2);
-    let u = cx * by - cy * bx;
-    let v = ax * cy - ay * cx;
-    let w = bx * ay - by * ax;
-    let zero = Vec4::ZERO;
-    let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
-    let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
-    let keep = !(neg & pos);
-    let det = u + v + w;
-    let finite = |x: Vec4| x.abs().cmplt(Vec4::INFINITY);
-    let exact = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero) | !finite(det);
-    let inv_det = Vec4::ONE / det;
-    let t = (u * az + v * bz + w * cz) * sz * inv_det;
-    let in_range = t.cmpgt(t_min) & t.cmple(t_hi);
-    let fast = (keep & !exact & in_range).bitmask();
-    let slow = (keep & (exact | (!in_range & !finite(t)))).bitmask();
-    (t, v * inv_det, w * inv_det, fast, slow)
-}
-
 /// One triangle (`tri[j]`: vertex j along the sheared space's axes, leaf-order `slot`)
 /// against the rays `rays` of a packet's lanes ([`quad_candidates`]): a fast hit that beats
 /// the lane's best (`t < t_max`, or a tie with a lower slot) becomes it. Returns the lanes
@@ -1736,15 +1694,16 @@ fn lanes_tri(
         if qm == 0 {
             continue;
         }
-        let r = 4 * q..4 * q + 4;
-        let (lo, hi) = (Vec4::from_slice(&t_min[r.clone()]), Vec4::from_slice(&t_max[r]));
-        let (t, u, v, fast, slow) = quad_candidates(space, tri, q, lo, hi);
-        slow_all |= (slow & qm) << (4 * q);
-        let fast = fast & qm;
+        let ld = |x: &[f32; PACKET]| Vec4::from_slice(&x[4 * q..4 * q + 4]);
+        let v = tri.map(|vj| vj.map(Vec4::splat));
+        let (o, s) = (space.org.each_ref().map(ld), space.shear.each_ref().map(ld));
+        let Some(h) = watertight4(&v, o, s, ld(t_min), ld(t_max), qm) else { continue };
+        slow_all |= h.slow << (4 * q);
+        let fast = h.fast;
         if fast == 0 {
             continue;
         }
-        let (ta, ua, va) = (t.to_array(), u.to_array(), v.to_array());
+        let (ta, ua, va) = (h.t.to_array(), h.u.to_array(), h.v.to_array());
         for l in 0..4 {
             let i = 4 * q + l;
             if fast >> l & 1 != 0 && (ta[l] < t_max[i] || (ta[l] == t_max[i] && slot < best.slot[i])) {
@@ -1773,10 +1732,9 @@ unsafe fn lanes_tri_avx2(
     t_max: &mut [f32; PACKET],
     best: &mut BestLanes,
 ) -> u32 {
+    use super::wide::watertight8_avx2;
     use std::arch::x86_64::*;
     let mut slow_all = 0;
-    let ones = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
-    let zero = _mm256_setzero_ps();
     let slot_v = _mm256_set1_epi32(slot as i32);
     for g in 0..PACKET / 8 {
         let gm = (rays >> (8 * g)) & 0xFF;
@@ -1787,45 +1745,12 @@ unsafe fn lanes_tri_avx2(
         // 8-lane group starts on a 32-byte boundary; `t_min`/`t_max` are `RayLanes` rows.
         unsafe {
             let ld = |x: &[f32; PACKET]| _mm256_load_ps(x.as_ptr().add(8 * g));
-            let (ox, oy, oz) = (ld(&space.org[0]), ld(&space.org[1]), ld(&space.org[2]));
-            let (sx, sy, sz) = (ld(&space.shear[0]), ld(&space.shear[1]), ld(&space.shear[2]));
-            let sheared = |j: usize| {
-                let z = _mm256_sub_ps(_mm256_set1_ps(tri[j][2]), oz);
-                let x = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(tri[j][0]), ox), _mm256_mul_ps(sx, z));
-                let y = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(tri[j][1]), oy), _mm256_mul_ps(sy, z));
-                (x, y, z)
-            };
-            let (ax, ay, az) = sheared(0);
-            let (bx, by, bz) = sheared(1);
-            let (cx, cy, cz) = sheared(2);
-            let u = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
-            let v = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
-            let w = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
-            let lt = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(a, zero);
-            let gt = |a: __m256| _mm256_cmp_ps::<_CMP_GT_OQ>(a, zero);
-            let eq = |a: __m256| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, zero);
-            let neg = _mm256_or_ps(_mm256_or_ps(lt(u), lt(v)), lt(w));
-            let pos = _mm256_or_ps(_mm256_or_ps(gt(u), gt(v)), gt(w));
-            let keep = _mm256_andnot_ps(_mm256_and_ps(neg, pos), ones);
-            // Most rays pass a triangle by: edge functions of both signs, neither a hit nor a
-            // fallback; then the division and the rest are skipped.
-            if _mm256_movemask_ps(keep) as u32 & gm == 0 {
-                continue;
-            }
-            let det = _mm256_add_ps(_mm256_add_ps(u, v), w);
-            let abs = |a: __m256| _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)));
-            let finite = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(abs(a), _mm256_set1_ps(f32::INFINITY));
-            let exact = _mm256_or_ps(_mm256_or_ps(_mm256_or_ps(eq(u), eq(v)), eq(w)), _mm256_xor_ps(finite(det), ones));
-            let inv_det = _mm256_div_ps(_mm256_set1_ps(1.0), det);
-            let num = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(u, az), _mm256_mul_ps(v, bz)), _mm256_mul_ps(w, cz));
-            let t = _mm256_mul_ps(_mm256_mul_ps(num, sz), inv_det);
+            let v = tri.map(|vj| vj.map(|x| _mm256_set1_ps(x)));
+            let (o, s) = (space.org.each_ref().map(ld), space.shear.each_ref().map(ld));
             let t_hi = ld(t_max);
-            let in_range =
-                _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(t, ld(t_min)), _mm256_cmp_ps::<_CMP_LE_OQ>(t, t_hi));
-            let fast = _mm256_and_ps(_mm256_andnot_ps(exact, keep), in_range);
-            let slow =
-                _mm256_and_ps(keep, _mm256_or_ps(exact, _mm256_andnot_ps(_mm256_or_ps(in_range, finite(t)), ones)));
-            slow_all |= (_mm256_movemask_ps(slow) as u32 & gm) << (8 * g);
+            let Some(h) = watertight8_avx2(&v, o, s, ld(t_min), t_hi, gm) else { continue };
+            slow_all |= h.slow << (8 * g);
+            let (t, fast) = (h.t, h.fast);
             let before = _mm256_cmp_ps::<_CMP_LT_OQ>(t, t_hi);
             // better = t < t_hi || (t == t_hi && slot < best slot): slots are below 2^31.
             let best_slot = _mm256_load_si256(best.slot.as_ptr().add(8 * g) as *const __m256i);
@@ -1844,8 +1769,8 @@ unsafe fn lanes_tri_avx2(
             let keep_t = |old: __m256, new: __m256| _mm256_blendv_ps(old, new, take);
             _mm256_store_ps(t_max.as_mut_ptr().add(8 * g), keep_t(t_hi, t));
             let (bu, bv) = (ld(&best.u), ld(&best.v));
-            _mm256_store_ps(best.u.as_mut_ptr().add(8 * g), keep_t(bu, _mm256_mul_ps(v, inv_det)));
-            _mm256_store_ps(best.v.as_mut_ptr().add(8 * g), keep_t(bv, _mm256_mul_ps(w, inv_det)));
+            _mm256_store_ps(best.u.as_mut_ptr().add(8 * g), keep_t(bu, h.u));
+            _mm256_store_ps(best.v.as_mut_ptr().add(8 * g), keep_t(bv, h.v));
             let ns = _mm256_blendv_epi8(best_slot, slot_v, active);
             _mm256_store_si256(best.slot.as_mut_ptr().add(8 * g) as *mut __m256i, ns);
             best.found |= tm << (8 * g);

@@ -318,43 +318,17 @@ impl Tri4 {
     #[inline(always)]
     pub fn candidates(&self, rs: &RaySpace, valid: u32, t_min: f32, t_hi: f32) -> Candidates {
         let (kx, ky, kz) = (rs.kx as usize, rs.ky as usize, rs.kz as usize);
-        let (ox, oy, oz) = (Vec4::splat(rs.org[kx]), Vec4::splat(rs.org[ky]), Vec4::splat(rs.org[kz]));
-        let (sx, sy) = (Vec4::splat(rs.sx), Vec4::splat(rs.sy));
-        let sheared = |j: usize| {
-            let z = self.v[j][kz] - oz;
-            ((self.v[j][kx] - ox) - sx * z, (self.v[j][ky] - oy) - sy * z, z)
-        };
-        let (ax, ay, az) = sheared(0);
-        let (bx, by, bz) = sheared(1);
-        let (cx, cy, cz) = sheared(2);
-        let u = cx * by - cy * bx;
-        let v = ax * cy - ay * cx;
-        let w = bx * ay - by * ax;
-        let zero = Vec4::ZERO;
-        let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
-        let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
-        let keep = !(neg & pos);
-        // As in `candidates8_avx2`: no lane past the edge test, no division.
-        if keep.bitmask() & valid == 0 {
+        let v: [[Vec4; 3]; 3] = std::array::from_fn(|j| [self.v[j][kx], self.v[j][ky], self.v[j][kz]]);
+        let o = [Vec4::splat(rs.org[kx]), Vec4::splat(rs.org[ky]), Vec4::splat(rs.org[kz])];
+        let s = [Vec4::splat(rs.sx), Vec4::splat(rs.sy), Vec4::splat(rs.sz)];
+        let Some(h) = watertight4(&v, o, s, Vec4::splat(t_min), Vec4::splat(t_hi), valid) else {
             return Candidates::NONE;
-        }
-        let det = u + v + w;
-        let finite = |x: Vec4| x.abs().cmplt(Vec4::INFINITY);
-        let exact = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero) | !finite(det);
-        let inv_det = Vec4::ONE / det;
-        let t = (u * az + v * bz + w * cz) * Vec4::splat(rs.sz) * inv_det;
-        // Inclusive at t_hi: an exact tie with the best hit so far is resolved by the caller.
-        let in_range = t.cmpgt(Vec4::splat(t_min)) & t.cmple(Vec4::splat(t_hi));
-        let fast = keep & !exact & in_range;
-        // As in the scalar test: an exact zero or overflow of an edge function, or a depth
-        // that overflowed, goes to the f64 fallback.
-        let slow = keep & (exact | (!in_range & !finite(t)));
-        let bits = |m: BVec4A| m.bitmask() & valid;
+        };
         let wide = |x: Vec4| {
             let a = x.to_array();
             [a[0], a[1], a[2], a[3], 0.0, 0.0, 0.0, 0.0]
         };
-        Candidates { fast: bits(fast), slow: bits(slow), t: wide(t), u: wide(v * inv_det), v: wide(w * inv_det) }
+        Candidates { fast: h.fast, slow: h.slow, t: wide(h.t), u: wide(h.u), v: wide(h.v) }
     }
 
     /// [`Tri4::candidates`] of this block (lanes 0–3) and `next` (lanes 4–7) in one 8-lane
@@ -368,68 +342,154 @@ impl Tri4 {
     #[inline]
     pub unsafe fn candidates8_avx2(&self, next: &Tri4, rs: &RaySpace, valid: u32, t_min: f32, t_hi: f32) -> Candidates {
         use std::arch::x86_64::*;
-        let (kx, ky, kz) = (rs.kx as usize, rs.ky as usize, rs.kz as usize);
+        let k = [rs.kx as usize, rs.ky as usize, rs.kz as usize];
         let both = |j: usize, a: usize| {
             let lo = _mm_loadu_ps(self.v[j][a].as_ref().as_ptr());
             let hi = _mm_loadu_ps(next.v[j][a].as_ref().as_ptr());
             _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi)
         };
-        let (ox, oy, oz) = (_mm256_set1_ps(rs.org[kx]), _mm256_set1_ps(rs.org[ky]), _mm256_set1_ps(rs.org[kz]));
-        let (sx, sy) = (_mm256_set1_ps(rs.sx), _mm256_set1_ps(rs.sy));
-        let sheared = |j: usize| {
-            let z = _mm256_sub_ps(both(j, kz), oz);
-            let x = _mm256_sub_ps(_mm256_sub_ps(both(j, kx), ox), _mm256_mul_ps(sx, z));
-            let y = _mm256_sub_ps(_mm256_sub_ps(both(j, ky), oy), _mm256_mul_ps(sy, z));
-            (x, y, z)
-        };
-        let (ax, ay, az) = sheared(0);
-        let (bx, by, bz) = sheared(1);
-        let (cx, cy, cz) = sheared(2);
-        let u = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
-        let v = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
-        let w = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
-        let zero = _mm256_setzero_ps();
-        let lt = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(a, zero);
-        let gt = |a: __m256| _mm256_cmp_ps::<_CMP_GT_OQ>(a, zero);
-        let eq = |a: __m256| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, zero);
-        let neg = _mm256_or_ps(_mm256_or_ps(lt(u), lt(v)), lt(w));
-        let pos = _mm256_or_ps(_mm256_or_ps(gt(u), gt(v)), gt(w));
-        // Most triangles of a leaf miss: edge functions of both signs, neither a hit nor a
-        // fallback; then the division and the rest are skipped.
-        if _mm256_movemask_ps(_mm256_andnot_ps(_mm256_and_ps(neg, pos), all_ones())) as u32 & valid == 0 {
+        let v: [[__m256; 3]; 3] = std::array::from_fn(|j| k.map(|ka| both(j, ka)));
+        let o = k.map(|ka| _mm256_set1_ps(rs.org[ka]));
+        let s = [rs.sx, rs.sy, rs.sz].map(|x| _mm256_set1_ps(x));
+        let (lo, hi) = (_mm256_set1_ps(t_min), _mm256_set1_ps(t_hi));
+        // SAFETY: the CPU supports AVX2 (this function's contract).
+        let Some(h) = (unsafe { watertight8_avx2(&v, o, s, lo, hi, valid) }) else {
             return Candidates::NONE;
-        }
-        let det = _mm256_add_ps(_mm256_add_ps(u, v), w);
-        let abs = |a: __m256| _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)));
-        let finite = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(abs(a), _mm256_set1_ps(f32::INFINITY));
-        let exact =
-            _mm256_or_ps(_mm256_or_ps(_mm256_or_ps(eq(u), eq(v)), eq(w)), _mm256_xor_ps(finite(det), all_ones()));
-        let inv_det = _mm256_div_ps(_mm256_set1_ps(1.0), det);
-        let num = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(u, az), _mm256_mul_ps(v, bz)), _mm256_mul_ps(w, cz));
-        let t = _mm256_mul_ps(_mm256_mul_ps(num, _mm256_set1_ps(rs.sz)), inv_det);
-        let in_range = _mm256_and_ps(
-            _mm256_cmp_ps::<_CMP_GT_OQ>(t, _mm256_set1_ps(t_min)),
-            _mm256_cmp_ps::<_CMP_LE_OQ>(t, _mm256_set1_ps(t_hi)),
-        );
-        // keep = !(neg & pos); fast = keep & !exact & in_range;
-        // slow = keep & (exact | (!in_range & !finite(t))).
-        let keep = _mm256_andnot_ps(_mm256_and_ps(neg, pos), all_ones());
-        let fast = _mm256_and_ps(_mm256_andnot_ps(exact, keep), in_range);
-        let slow =
-            _mm256_and_ps(keep, _mm256_or_ps(exact, _mm256_andnot_ps(_mm256_or_ps(in_range, finite(t)), all_ones())));
+        };
         let mut c = Candidates {
-            fast: _mm256_movemask_ps(fast) as u32 & valid,
-            slow: _mm256_movemask_ps(slow) as u32 & valid,
+            fast: _mm256_movemask_ps(h.fast) as u32 & valid,
+            slow: h.slow,
             t: [0.0; 8],
             u: [0.0; 8],
             v: [0.0; 8],
         };
         // SAFETY: each array holds eight f32; unaligned stores.
         unsafe {
-            _mm256_storeu_ps(c.t.as_mut_ptr(), t);
-            _mm256_storeu_ps(c.u.as_mut_ptr(), _mm256_mul_ps(v, inv_det));
-            _mm256_storeu_ps(c.v.as_mut_ptr(), _mm256_mul_ps(w, inv_det));
+            _mm256_storeu_ps(c.t.as_mut_ptr(), h.t);
+            _mm256_storeu_ps(c.u.as_mut_ptr(), h.u);
+            _mm256_storeu_ps(c.v.as_mut_ptr(), h.v);
         }
         c
     }
+}
+
+/// The watertight test's `f32` arithmetic on four lanes, each lane one ray against one
+/// triangle: `v[j]` is vertex `j` along the ray's axes `kx, ky, kz`, `o` the ray's origin
+/// along them, `s` its shears `sx, sy, sz` (either side splatted or per lane: a block of
+/// triangles against one ray, or one triangle against a packet's rays). Exactly the
+/// operations of [`super::triangle::intersect`] in its order, lane by lane. `None` where no
+/// lane of `lanes` passes the edge-sign test (then nothing more is computed, the division
+/// included: most lanes miss); else the lanes' `t, u, v` and the lanes of `lanes` hit by the
+/// `f32` path within `(t_min, t_hi]` (`fast`) or needing the scalar test's fallback (`slow`:
+/// an edge function exactly 0, an overflow, or a depth that overflowed).
+#[inline(always)]
+pub(crate) fn watertight4(
+    v: &[[Vec4; 3]; 3],
+    o: [Vec4; 3],
+    s: [Vec4; 3],
+    t_min: Vec4,
+    t_hi: Vec4,
+    lanes: u32,
+) -> Option<Lanes4> {
+    let sheared = |j: usize| {
+        let z = v[j][2] - o[2];
+        ((v[j][0] - o[0]) - s[0] * z, (v[j][1] - o[1]) - s[1] * z, z)
+    };
+    let (ax, ay, az) = sheared(0);
+    let (bx, by, bz) = sheared(1);
+    let (cx, cy, cz) = sheared(2);
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    let zero = Vec4::ZERO;
+    let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
+    let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
+    let keep = !(neg & pos);
+    if keep.bitmask() & lanes == 0 {
+        return None;
+    }
+    let det = u + v + w;
+    let finite = |x: Vec4| x.abs().cmplt(Vec4::INFINITY);
+    let exact = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero) | !finite(det);
+    let inv_det = Vec4::ONE / det;
+    let t = (u * az + v * bz + w * cz) * s[2] * inv_det;
+    // Inclusive at t_hi: an exact tie with the best hit so far is resolved by the caller.
+    let in_range = t.cmpgt(t_min) & t.cmple(t_hi);
+    let bits = |m: BVec4A| m.bitmask() & lanes;
+    let (fast, slow) = (bits(keep & !exact & in_range), bits(keep & (exact | (!in_range & !finite(t)))));
+    Some(Lanes4 { t, u: v * inv_det, v: w * inv_det, fast, slow })
+}
+
+/// [`watertight4`]'s outcome.
+pub(crate) struct Lanes4 {
+    pub t: Vec4,
+    pub u: Vec4,
+    pub v: Vec4,
+    pub fast: u32,
+    pub slow: u32,
+}
+
+/// [`watertight4`] on eight lanes in AVX2 operations, the same results lane by lane; `fast` is
+/// the lane mask (all lanes, not only those of `lanes`), `slow` the bits of `lanes`.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn watertight8_avx2(
+    v: &[[std::arch::x86_64::__m256; 3]; 3],
+    o: [std::arch::x86_64::__m256; 3],
+    s: [std::arch::x86_64::__m256; 3],
+    t_min: std::arch::x86_64::__m256,
+    t_hi: std::arch::x86_64::__m256,
+    lanes: u32,
+) -> Option<Lanes8> {
+    use std::arch::x86_64::*;
+    let sheared = |j: usize| {
+        let z = _mm256_sub_ps(v[j][2], o[2]);
+        let x = _mm256_sub_ps(_mm256_sub_ps(v[j][0], o[0]), _mm256_mul_ps(s[0], z));
+        let y = _mm256_sub_ps(_mm256_sub_ps(v[j][1], o[1]), _mm256_mul_ps(s[1], z));
+        (x, y, z)
+    };
+    let (ax, ay, az) = sheared(0);
+    let (bx, by, bz) = sheared(1);
+    let (cx, cy, cz) = sheared(2);
+    let u = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
+    let v = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
+    let w = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
+    let zero = _mm256_setzero_ps();
+    let lt = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(a, zero);
+    let gt = |a: __m256| _mm256_cmp_ps::<_CMP_GT_OQ>(a, zero);
+    let eq = |a: __m256| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, zero);
+    let neg = _mm256_or_ps(_mm256_or_ps(lt(u), lt(v)), lt(w));
+    let pos = _mm256_or_ps(_mm256_or_ps(gt(u), gt(v)), gt(w));
+    let keep = _mm256_andnot_ps(_mm256_and_ps(neg, pos), all_ones());
+    if _mm256_movemask_ps(keep) as u32 & lanes == 0 {
+        return None;
+    }
+    let det = _mm256_add_ps(_mm256_add_ps(u, v), w);
+    let abs = |a: __m256| _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)));
+    let finite = |a: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(abs(a), _mm256_set1_ps(f32::INFINITY));
+    let exact = _mm256_or_ps(_mm256_or_ps(_mm256_or_ps(eq(u), eq(v)), eq(w)), _mm256_xor_ps(finite(det), all_ones()));
+    let inv_det = _mm256_div_ps(_mm256_set1_ps(1.0), det);
+    let num = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(u, az), _mm256_mul_ps(v, bz)), _mm256_mul_ps(w, cz));
+    let t = _mm256_mul_ps(_mm256_mul_ps(num, s[2]), inv_det);
+    let in_range = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(t, t_min), _mm256_cmp_ps::<_CMP_LE_OQ>(t, t_hi));
+    // fast = keep & !exact & in_range; slow = keep & (exact | (!in_range & !finite(t))).
+    let fast = _mm256_and_ps(_mm256_andnot_ps(exact, keep), in_range);
+    let slow =
+        _mm256_and_ps(keep, _mm256_or_ps(exact, _mm256_andnot_ps(_mm256_or_ps(in_range, finite(t)), all_ones())));
+    let slow = _mm256_movemask_ps(slow) as u32 & lanes;
+    Some(Lanes8 { t, u: _mm256_mul_ps(v, inv_det), v: _mm256_mul_ps(w, inv_det), fast, slow })
+}
+
+/// [`watertight8_avx2`]'s outcome.
+#[cfg(target_arch = "x86_64")]
+pub(crate) struct Lanes8 {
+    pub t: std::arch::x86_64::__m256,
+    pub u: std::arch::x86_64::__m256,
+    pub v: std::arch::x86_64::__m256,
+    pub fast: std::arch::x86_64::__m256,
+    pub slow: u32,
 }
