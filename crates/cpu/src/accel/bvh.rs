@@ -1418,7 +1418,7 @@ impl Bvh {
                     // Up to and including t_hi (ties), as the fast lanes.
                     let hi = if found { t_hi.next_up() } else { *t_hi };
                     if let Some(h) = triangle::intersect(rs, &blk.lane(l), lanes.t_min[i], hi) {
-                        if h.t < *t_hi || (found && h.t == *t_hi && slot < best.slot[i]) {
+                        if beats(h.t, slot, *t_hi, found.then_some(best.slot[i])) {
                             *t_hi = h.t;
                             best.put(i, Some((slot, h)));
                         }
@@ -1652,11 +1652,6 @@ impl Bvh {
                 }
                 continue;
             }
-            // Whether a hit at t beats the best so far (see above).
-            let better = |t: f32, best: &Option<(u32, Hit)>| match best {
-                None => t < *t_hi,
-                Some((s, _)) => t < *t_hi || (t == *t_hi && (slot as u32) < *s),
-            };
             let h = if c.fast & (1 << k) != 0 {
                 Some(Hit { t: c.t[k], u: c.u[k], v: c.v[k] })
             } else {
@@ -1664,7 +1659,7 @@ impl Bvh {
                 let hi = if best.is_some() { t_hi.next_up() } else { *t_hi };
                 triangle::intersect(rs, &tri(), t_min, hi)
             };
-            if let Some(h) = h.filter(|h| better(h.t, best)) {
+            if let Some(h) = h.filter(|h| beats(h.t, slot as u32, *t_hi, best.map(|b| b.0))) {
                 *t_hi = h.t;
                 *best = Some((slot as u32, h));
                 found = true;
@@ -1706,7 +1701,8 @@ fn lanes_tri(
         let (ta, ua, va) = (h.t.to_array(), h.u.to_array(), h.v.to_array());
         for l in 0..4 {
             let i = 4 * q + l;
-            if fast >> l & 1 != 0 && (ta[l] < t_max[i] || (ta[l] == t_max[i] && slot < best.slot[i])) {
+            let found = best.found >> i & 1 != 0;
+            if fast >> l & 1 != 0 && beats(ta[l], slot, t_max[i], found.then_some(best.slot[i])) {
                 t_max[i] = ta[l];
                 (best.slot[i], best.u[i], best.v[i]) = (slot, ua[l], va[l]);
                 best.found |= 1 << i;
@@ -1777,6 +1773,14 @@ unsafe fn lanes_tri_avx2(
         }
     }
     slow_all
+}
+
+/// Whether a hit at `t` in leaf-order `slot` beats the best so far, at `t_hi` in `best_slot`
+/// (`None`: no hit yet, `t_hi` the ray's `t_max`): the least `(t, slot)` wins, so the best hit
+/// does not depend on the order in which a ray meets its candidates ([`Bvh::take`]).
+#[inline(always)]
+fn beats(t: f32, slot: u32, t_hi: f32, best_slot: Option<u32>) -> bool {
+    t < t_hi || best_slot.is_some_and(|s| t == t_hi && slot < s)
 }
 
 /// Largest component (no NaN handling: callers pass none).
