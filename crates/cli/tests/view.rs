@@ -21,22 +21,46 @@ fn skip(why: &str) {
     eprintln!("SKIP: illum view under Xvfb: {why}");
 }
 
-struct Xvfb(Child);
+/// The X server's lock file and socket for display `n`.
+fn display_files(n: u32) -> (PathBuf, PathBuf) {
+    (PathBuf::from(format!("/tmp/.X{n}-lock")), PathBuf::from(format!("/tmp/.X11-unix/X{n}")))
+}
+
+/// A running Xvfb and its display number. On drop it is killed (SIGKILL, so it cannot remove
+/// its own lock file and socket) and its files are removed, so that runs do not use up the
+/// display numbers.
+struct Xvfb(Child, u32);
 
 impl Drop for Xvfb {
     fn drop(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
+        let (lock, socket) = display_files(self.1);
+        let _ = std::fs::remove_file(lock);
+        let _ = std::fs::remove_file(socket);
+    }
+}
+
+/// Whether display `n` belongs to a running X server: its lock file names a live process (a
+/// lock whose process is gone is stale, left by a server that was killed).
+fn display_in_use(n: u32) -> bool {
+    let (lock, socket) = display_files(n);
+    match std::fs::read_to_string(&lock) {
+        Ok(pid) => pid.trim().parse::<u32>().map_or(true, |p| Path::new(&format!("/proc/{p}")).exists()),
+        Err(_) => socket.exists(),
     }
 }
 
 /// Starts Xvfb on a free display number; None where it cannot run here.
 fn start_xvfb() -> Option<(Xvfb, String)> {
     for n in 90..120u32 {
-        let socket = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
-        if socket.exists() || Path::new(&format!("/tmp/.X{n}-lock")).exists() {
+        if display_in_use(n) {
             continue;
         }
+        // A stale lock and socket go first: the socket is how readiness is seen below.
+        let (lock, socket) = display_files(n);
+        let _ = std::fs::remove_file(&lock);
+        let _ = std::fs::remove_file(&socket);
         let child = Command::new("Xvfb")
             .args([
                 format!(":{n}"),
@@ -50,7 +74,7 @@ fn start_xvfb() -> Option<(Xvfb, String)> {
             .stderr(Stdio::null())
             .spawn()
             .ok()?;
-        let x = Xvfb(child);
+        let x = Xvfb(child, n);
         let t0 = Instant::now();
         while t0.elapsed() < Duration::from_secs(10) {
             if socket.exists() {
