@@ -1396,7 +1396,8 @@ impl Bvh {
                 let blk = &self.blocks[first + s / 4];
                 let l = s % 4;
                 // Vertex j along the sheared space's axes.
-                let tri: [[f32; 3]; 3] = std::array::from_fn(|j| std::array::from_fn(|a| blk.v[j][k[a]][l]));
+                let vert = |j: usize| [blk.v[j][k[0]][l], blk.v[j][k[1]][l], blk.v[j][k[2]][l]];
+                let tri: [[f32; 3]; 3] = [vert(0), vert(1), vert(2)];
                 let slot = (first * 4 + s) as u32;
                 #[cfg(target_arch = "x86_64")]
                 let slow = if AVX2 {
@@ -1741,8 +1742,11 @@ unsafe fn lanes_tri_avx2(
         // 8-lane group starts on a 32-byte boundary; `t_min`/`t_max` are `RayLanes` rows.
         unsafe {
             let ld = |x: &[f32; PACKET]| _mm256_load_ps(x.as_ptr().add(8 * g));
-            let v = tri.map(|vj| vj.map(|x| _mm256_set1_ps(x)));
-            let (o, s) = (space.org.each_ref().map(ld), space.shear.each_ref().map(ld));
+            // Element by element, not with array `map` (see `Tri4::candidates8_avx2`).
+            let row = |j: usize| [_mm256_set1_ps(tri[j][0]), _mm256_set1_ps(tri[j][1]), _mm256_set1_ps(tri[j][2])];
+            let v = [row(0), row(1), row(2)];
+            let o = [ld(&space.org[0]), ld(&space.org[1]), ld(&space.org[2])];
+            let s = [ld(&space.shear[0]), ld(&space.shear[1]), ld(&space.shear[2])];
             let t_hi = ld(t_max);
             let Some(h) = watertight8_avx2(&v, o, s, ld(t_min), t_hi, gm) else { continue };
             slow_all |= h.slow << (8 * g);

@@ -348,9 +348,12 @@ impl Tri4 {
             let hi = _mm_loadu_ps(next.v[j][a].as_ref().as_ptr());
             _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi)
         };
-        let v: [[__m256; 3]; 3] = std::array::from_fn(|j| k.map(|ka| both(j, ka)));
-        let o = k.map(|ka| _mm256_set1_ps(rs.org[ka]));
-        let s = [rs.sx, rs.sy, rs.sz].map(|x| _mm256_set1_ps(x));
+        // Written out element by element, not with array `map`: LLVM does not always inline
+        // `map` into a `target_feature` function, and a call per triangle test costs 5-10 %.
+        let row = |j: usize| [both(j, k[0]), both(j, k[1]), both(j, k[2])];
+        let v: [[__m256; 3]; 3] = [row(0), row(1), row(2)];
+        let o = [_mm256_set1_ps(rs.org[k[0]]), _mm256_set1_ps(rs.org[k[1]]), _mm256_set1_ps(rs.org[k[2]])];
+        let s = [_mm256_set1_ps(rs.sx), _mm256_set1_ps(rs.sy), _mm256_set1_ps(rs.sz)];
         let (lo, hi) = (_mm256_set1_ps(t_min), _mm256_set1_ps(t_hi));
         // SAFETY: the CPU supports AVX2 (this function's contract).
         let Some(h) = (unsafe { watertight8_avx2(&v, o, s, lo, hi, valid) }) else {
