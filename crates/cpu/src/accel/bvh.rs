@@ -1,8 +1,11 @@
 //! Binned-SAH BVH over a triangle soup, collapsed to 8-wide nodes, with watertight
 //! traversal.
 //!
-//! Build: binned SAH (Wald 2007, "On fast Construction of SAH-based Bounding
-//! Volume Hierarchies") with [`BINS`] bins on all three axes per node; the
+//! Build: triangles whose boxes fit them badly (Sponza's long floor and wall
+//! triangles) are first pre-split into several references with tight boxes
+//! ([`super::presplit`]); then binned SAH (Wald 2007, "On fast Construction of
+//! SAH-based Bounding Volume Hierarchies") with [`BINS`] bins on all three
+//! axes per node over the references; the
 //! SAH also decides when a node of at most [`MAX_LEAF`] triangles becomes a
 //! leaf. Subtrees above [`PAR_MIN`] triangles are built in parallel with
 //! `rayon::join`; the result is deterministic (independent of thread count)
@@ -34,6 +37,7 @@
 
 use std::mem::MaybeUninit;
 
+use super::presplit;
 use super::triangle::{self, Axis, Hit, RaySpace, TriVerts};
 use super::wide::{watertight4, Candidates, IaBundle, Node8, TravRay, Tri4, WIDTH};
 use super::{Ray, RayPacket, TriHit};
@@ -251,30 +255,30 @@ fn axes_of(c: usize) -> [usize; 3] {
 }
 
 /// The best hit so far of each ray of a closest-hit packet, struct-of-arrays: its leaf-order
-/// slot, `u`, `v` (the distance is the lane's `t_max`); `found` has a bit per ray with a hit.
-/// A lane without a hit holds slot 0, which no tie can beat (see [`Bvh::take`]).
+/// prim id, `u`, `v` (the distance is the lane's `t_max`); `found` has a bit per ray with a
+/// hit. A lane without a hit holds prim 0, which no tie can beat (see [`Bvh::take`]).
 #[derive(Clone, Copy)]
 #[repr(C, align(32))]
 struct BestLanes {
-    slot: [u32; PACKET],
+    prim: [u32; PACKET],
     u: [f32; PACKET],
     v: [f32; PACKET],
     found: u32,
 }
 
 impl BestLanes {
-    const NONE: BestLanes = BestLanes { slot: [0; PACKET], u: [0.0; PACKET], v: [0.0; PACKET], found: 0 };
+    const NONE: BestLanes = BestLanes { prim: [0; PACKET], u: [0.0; PACKET], v: [0.0; PACKET], found: 0 };
 
     /// Lane `i` as [`Bvh::leaf`] takes it, `t` its `t_max`.
     #[inline(always)]
     fn get(&self, i: usize, t: f32) -> Option<(u32, Hit)> {
-        (self.found >> i & 1 != 0).then(|| (self.slot[i], Hit { t, u: self.u[i], v: self.v[i] }))
+        (self.found >> i & 1 != 0).then(|| (self.prim[i], Hit { t, u: self.u[i], v: self.v[i] }))
     }
 
     #[inline(always)]
     fn put(&mut self, i: usize, b: Option<(u32, Hit)>) {
-        if let Some((slot, h)) = b {
-            (self.slot[i], self.u[i], self.v[i]) = (slot, h.u, h.v);
+        if let Some((prim, h)) = b {
+            (self.prim[i], self.u[i], self.v[i]) = (prim, h.u, h.v);
             self.found |= 1 << i;
         }
     }
@@ -463,9 +467,10 @@ impl Bvh {
     /// at trace time; [`Bvh::triangle_count`] counts only the kept ones.
     ///
     /// # Panics
-    /// If `tris.len()` does not fit in `u32` (prim ids are `u32`).
+    /// If `tris.len()` is 2^31 or more (prim ids break ties as signed 32-bit lanes).
     pub fn build(tris: &[[Vec3; 3]]) -> Bvh {
-        assert!(u32::try_from(tris.len()).is_ok(), "Bvh::build: more than u32::MAX triangles");
+        // Prim ids are compared as signed 32-bit lanes on ties (`lanes_tri_avx2`).
+        assert!(tris.len() <= i32::MAX as usize, "Bvh::build: more than 2^31 - 1 triangles");
         let isa = *Isa::available().last().unwrap_or(&Isa::Baseline);
         let mut refs: Vec<PrimRef> = tris
             .par_iter()
@@ -488,17 +493,49 @@ impl Bvh {
             };
         }
 
-        let (bounds, cbounds) = refs
+        let bounds = refs
             .par_iter()
             .fold(
-                || (Aabb::EMPTY, Aabb::EMPTY),
-                |(mut b, mut c), r| {
+                || Aabb::EMPTY,
+                |mut b, r| {
                     b.grow(r.lo(), r.hi());
-                    c.grow_point(r.centroid2());
-                    (b, c)
+                    b
                 },
             )
-            .reduce(|| (Aabb::EMPTY, Aabb::EMPTY), |a, b| (a.0.union(&b.0), a.1.union(&b.1)));
+            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+
+        // Badly boxed triangles become several references (`presplit`); `tri_count` counts
+        // triangles, not references.
+        let tri_count = refs.len();
+        let grid = presplit::Grid::new(bounds.min.to_array(), bounds.max.to_array());
+        let tri_box = |r: &PrimRef| (verts(&tris[r.idx() as usize]), (r.lo().to_array(), r.hi().to_array()));
+        let splits = presplit::plan(&grid, refs.len(), |i| tri_box(&refs[i]));
+        if splits.iter().any(|&s| s > 0) {
+            refs = refs
+                .par_iter()
+                .zip(&splits)
+                .flat_map_iter(|(r, &s)| {
+                    let mut boxes = Vec::new();
+                    if s == 0 {
+                        boxes.push((r.lo().to_array(), r.hi().to_array()));
+                    } else {
+                        let (t, b) = tri_box(r);
+                        presplit::cut(&grid, &t, b, s, &mut boxes);
+                    }
+                    boxes.into_iter().map(|(lo, hi)| PrimRef::from_box(lo, hi, r.idx()))
+                })
+                .collect();
+        }
+        let cbounds = refs
+            .par_iter()
+            .fold(
+                || Aabb::EMPTY,
+                |mut c, r| {
+                    c.grow_point(r.centroid2());
+                    c
+                },
+            )
+            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
 
         // SAH areas are computed on extents scaled to the scene, so huge
         // scenes (1e30) don't overflow and tiny ones (1e-30) don't underflow.
@@ -524,7 +561,7 @@ impl Bvh {
             bounds: (bounds.min.to_array(), bounds.max.to_array()),
             isa,
             input_count: tris.len(),
-            tri_count: refs.len(),
+            tri_count,
             node_count,
         }
     }
@@ -553,8 +590,7 @@ impl Bvh {
     #[doc(hidden)]
     #[inline]
     pub fn intersect_isa(&self, isa: Isa, ray: &Ray, t_min: f32, t_max: f32) -> Option<TriHit> {
-        let (slot, h) = self.dispatch::<false>(isa, ray, t_min, t_max)?;
-        let prim = self.blocks[slot as usize / 4].prim[slot as usize % 4];
+        let (prim, h) = self.dispatch::<false>(isa, ray, t_min, t_max)?;
         Some(TriHit { t: h.t, prim, u: h.u, v: h.v })
     }
 
@@ -641,10 +677,7 @@ impl Bvh {
                 (_, true) => self.packet_baseline::<true>(p, &mut best),
             }
             for (i, o) in out.iter_mut().enumerate() {
-                *o = best.get(i, p.lanes.t_max[i]).map(|(slot, h)| {
-                    let prim = self.blocks[slot as usize / 4].prim[slot as usize % 4];
-                    TriHit { t: h.t, prim, u: h.u, v: h.v }
-                });
+                *o = best.get(i, p.lanes.t_max[i]).map(|(prim, h)| TriHit { t: h.t, prim, u: h.u, v: h.v });
             }
         })
     }
@@ -1027,12 +1060,13 @@ impl Bvh {
         self.tri_count
     }
 
-    /// Checks structural invariants: every stored triangle is reachable
-    /// exactly once and its prim id is a distinct input index; every node
-    /// and block is referenced exactly once; used child slots come first and
-    /// have finite, ordered boxes, unused ones are empty; every child box lies
-    /// inside its parent box; every triangle lies inside its leaf box; leaf
-    /// sizes and depth stay within the traversal's limits.
+    /// Checks structural invariants: every stored triangle is reachable, at most once per
+    /// leaf (in several leaves where it was pre-split, [`super::presplit`]), and its prim id
+    /// is an input index; every node and block is referenced exactly once; used child slots
+    /// come first and have finite, ordered boxes, unused ones are empty; every child box lies
+    /// inside its parent box; the boxes of the leaves holding a triangle together cover it
+    /// (its vertices and a lattice of 45 points on it each lie in one of them); leaf sizes
+    /// and depth stay within the traversal's limits.
     pub fn validate(&self) -> Result<(), String> {
         if self.tri_count == 0 {
             return if self.nodes == [Node8::EMPTY] && self.blocks.is_empty() && self.node_count == 0 {
@@ -1041,11 +1075,12 @@ impl Bvh {
                 Err("empty tree with nodes".into())
             };
         }
-        let mut prim_seen = vec![false; self.input_count];
+        // (prim, leaf) for every stored triangle, and each leaf's box.
+        let (mut stored_in, mut leaf_box) = (Vec::new(), Vec::new());
         let mut block_seen = vec![false; self.blocks.len()];
         let mut node_seen = vec![false; self.nodes.len()];
         node_seen[0] = true;
-        let (mut leaves, mut stored) = (0usize, 0usize);
+        let mut leaves = 0usize;
         // (node, its box as its parent stores it, depth)
         let mut stack = vec![(0usize, self.bounds, 1usize)];
         while let Some((i, (pmin, pmax), depth)) = stack.pop() {
@@ -1081,7 +1116,7 @@ impl Bvh {
                     continue;
                 }
                 leaves += 1;
-                stored += n;
+                leaf_box.push((mn, mx));
                 let nb = n.div_ceil(4);
                 if n > MAX_LEAF || a + nb > self.blocks.len() {
                     return Err(format!("bad leaf: {n} triangles from block {a} of {}", self.blocks.len()));
@@ -1092,16 +1127,11 @@ impl Bvh {
                     }
                 }
                 for s in 0..n {
-                    let blk = &self.blocks[a + s / 4];
-                    let prim = blk.prim[s % 4] as usize;
-                    if prim >= self.input_count || std::mem::replace(&mut prim_seen[prim], true) {
-                        return Err(format!("prim {prim} out of range or stored twice"));
+                    let prim = self.blocks[a + s / 4].prim[s % 4];
+                    if prim as usize >= self.input_count {
+                        return Err(format!("prim {prim} out of range"));
                     }
-                    for p in &blk.lane(s % 4) {
-                        if (0..3).any(|a| p[a] < mn[a] || p[a] > mx[a]) {
-                            return Err(format!("triangle {prim} vertex {p:?} outside leaf {mn:?} {mx:?}"));
-                        }
-                    }
+                    stored_in.push((prim, leaf_box.len() as u32 - 1, (a + s / 4) as u32, (s % 4) as u8));
                 }
             }
         }
@@ -1110,6 +1140,37 @@ impl Bvh {
         }
         if let Some(n) = node_seen.iter().position(|s| !s) {
             return Err(format!("node {n} unreachable"));
+        }
+        stored_in.sort_unstable();
+        let mut stored = 0usize;
+        for run in stored_in.chunk_by(|x, y| x.0 == y.0) {
+            stored += 1;
+            let prim = run[0].0;
+            if run.windows(2).any(|w| w[0].1 == w[1].1) {
+                return Err(format!("prim {prim} stored twice in one leaf"));
+            }
+            let tri = self.blocks[run[0].2 as usize].lane(run[0].3 as usize);
+            if run.iter().any(|&(_, _, b, l)| self.blocks[b as usize].lane(l as usize) != tri) {
+                return Err(format!("prim {prim} stored with different vertices"));
+            }
+            let [va, vb, vc] = tri.map(|p| p.map(f64::from));
+            let scale = tri.iter().flatten().fold(0.0f64, |m, &c| m.max(f64::from(c).abs()));
+            let tol = 1e-9 * scale;
+            const N: u32 = 8;
+            for i in 0..=N {
+                for j in 0..=N - i {
+                    let (wa, wb) = (f64::from(i) / f64::from(N), f64::from(j) / f64::from(N));
+                    let wc = 1.0 - wa - wb;
+                    let p: [f64; 3] = std::array::from_fn(|k| wa * va[k] + wb * vb[k] + wc * vc[k]);
+                    let inside = run.iter().any(|&(_, leaf, _, _)| {
+                        let (mn, mx) = leaf_box[leaf as usize];
+                        (0..3).all(|k| p[k] >= f64::from(mn[k]) - tol && p[k] <= f64::from(mx[k]) + tol)
+                    });
+                    if !inside {
+                        return Err(format!("triangle {prim}: point {p:?} outside its leaves' boxes"));
+                    }
+                }
+            }
         }
         if stored != self.tri_count || leaves + self.nodes.len() != self.node_count {
             return Err(format!("{stored} triangles / {leaves} leaves reachable, counts say {}", self.tri_count));
@@ -1375,7 +1436,7 @@ impl Bvh {
     /// The part of a closest-hit packet's visit of leaf `e` with the rays `rays` that is
     /// cheaper triangle by triangle against the rays' lanes: for each group of rays sharing
     /// their axes where that pays ([`lane_leaf_pays`]), each lane computes exactly
-    /// [`Tri4::candidates`] of its ray and keeps the least `(t, slot)` as [`Bvh::take`] does
+    /// [`Tri4::candidates`] of its ray and keeps the least `(t, prim)` as [`Bvh::take`] does
     /// (the best hit does not depend on the order in which a ray meets the candidates); lanes
     /// that need the scalar test's fallback get it. Returns the rays left to test one by one.
     /// (Any-hit packets gain nothing from it: their rays stop at their first hit, which the
@@ -1398,16 +1459,16 @@ impl Bvh {
                 // Vertex j along the sheared space's axes.
                 let vert = |j: usize| [blk.v[j][k[0]][l], blk.v[j][k[1]][l], blk.v[j][k[2]][l]];
                 let tri: [[f32; 3]; 3] = [vert(0), vert(1), vert(2)];
-                let slot = (first * 4 + s) as u32;
+                let prim = blk.prim[l];
                 #[cfg(target_arch = "x86_64")]
                 let slow = if AVX2 {
                     // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
-                    unsafe { lanes_tri_avx2(space, &tri, slot, g, &lanes.t_min, &mut lanes.t_max, best) }
+                    unsafe { lanes_tri_avx2(space, &tri, prim, g, &lanes.t_min, &mut lanes.t_max, best) }
                 } else {
-                    lanes_tri(space, &tri, slot, g, &lanes.t_min, &mut lanes.t_max, best)
+                    lanes_tri(space, &tri, prim, g, &lanes.t_min, &mut lanes.t_max, best)
                 };
                 #[cfg(not(target_arch = "x86_64"))]
-                let slow = lanes_tri(space, &tri, slot, g, &lanes.t_min, &mut lanes.t_max, best);
+                let slow = lanes_tri(space, &tri, prim, g, &lanes.t_min, &mut lanes.t_max, best);
                 let mut m = slow;
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
@@ -1419,9 +1480,9 @@ impl Bvh {
                     // Up to and including t_hi (ties), as the fast lanes.
                     let hi = if found { t_hi.next_up() } else { *t_hi };
                     if let Some(h) = triangle::intersect(rs, &blk.lane(l), lanes.t_min[i], hi) {
-                        if beats(h.t, slot, *t_hi, found.then_some(best.slot[i])) {
+                        if beats(h.t, prim, *t_hi, found.then_some(best.prim[i])) {
                             *t_hi = h.t;
-                            best.put(i, Some((slot, h)));
+                            best.put(i, Some((prim, h)));
                         }
                     }
                 }
@@ -1511,8 +1572,7 @@ impl Bvh {
         self.set_up_and_traverse::<ANY, GUARD, true>(o, d, inv, t_min, t_max)
     }
 
-    /// Shared closest-hit / any-hit traversal. Returns the leaf-order slot
-    /// (block * 4 + lane) of the hit triangle.
+    /// Shared closest-hit / any-hit traversal. Returns the prim id of the hit triangle.
     #[inline(always)]
     fn traverse<const ANY: bool, const GUARD: bool, const AVX2: bool>(
         &self,
@@ -1583,9 +1643,10 @@ impl Bvh {
     }
     /// Tests the leaf `e` (a [`Tri4`] run) and records a better hit in `best` / `t_hi`;
     /// returns whether it found one (any hit: the first found, and the caller stops). The best
-    /// hit is the least `(t, slot)`: on an exact tie in `t` the lower leaf-order slot wins, so
-    /// the result does not depend on the order in which nodes are visited (ISA, packet or
-    /// single ray, thread). A two-block leaf is tested in one 8-lane pass where `AVX2`.
+    /// hit is the least `(t, prim)`: on an exact tie in `t` the lower prim id (input index)
+    /// wins, so the result does not depend on the order in which nodes are visited (ISA,
+    /// packet or single ray, thread), nor on which of a pre-split triangle's leaves it is met
+    /// in, nor on the tree at all: it is the brute-force answer. A two-block leaf is tested in one 8-lane pass where `AVX2`.
     #[inline(always)]
     fn leaf<const ANY: bool, const AVX2: bool>(
         &self,
@@ -1638,7 +1699,8 @@ impl Bvh {
             let k = m.trailing_zeros() as usize;
             m &= m - 1;
             let slot = slot0 + k;
-            let tri = || self.blocks[slot / 4].lane(slot % 4);
+            let blk = &self.blocks[slot / 4];
+            let (prim, tri) = (blk.prim[slot % 4], || blk.lane(slot % 4));
             if ANY {
                 // Any hit in (t_min, t_max) will do: fast lanes are hits unless they tie
                 // with t_max itself.
@@ -1648,7 +1710,7 @@ impl Bvh {
                     triangle::intersect(rs, &tri(), t_min, *t_hi)
                 };
                 if let Some(h) = h {
-                    *best = Some((slot as u32, h));
+                    *best = Some((prim, h));
                     return true;
                 }
                 continue;
@@ -1660,9 +1722,9 @@ impl Bvh {
                 let hi = if best.is_some() { t_hi.next_up() } else { *t_hi };
                 triangle::intersect(rs, &tri(), t_min, hi)
             };
-            if let Some(h) = h.filter(|h| beats(h.t, slot as u32, *t_hi, best.map(|b| b.0))) {
+            if let Some(h) = h.filter(|h| beats(h.t, prim, *t_hi, best.map(|b| b.0))) {
                 *t_hi = h.t;
-                *best = Some((slot as u32, h));
+                *best = Some((prim, h));
                 found = true;
             }
         }
@@ -1670,15 +1732,15 @@ impl Bvh {
     }
 }
 
-/// One triangle (`tri[j]`: vertex j along the sheared space's axes, leaf-order `slot`)
-/// against the rays `rays` of a packet's lanes ([`quad_candidates`]): a fast hit that beats
-/// the lane's best (`t < t_max`, or a tie with a lower slot) becomes it. Returns the lanes
+/// One triangle (`tri[j]`: vertex j along the sheared space's axes, prim id `prim`) against
+/// the rays `rays` of a packet's lanes ([`quad_candidates`]): a fast hit that beats the
+/// lane's best (`t < t_max`, or a tie with a lower prim) becomes it. Returns the lanes
 /// that need the scalar test's fallback.
 #[inline(always)]
 fn lanes_tri(
     space: &SpaceLanes,
     tri: &[[f32; 3]; 3],
-    slot: u32,
+    prim: u32,
     rays: u32,
     t_min: &[f32; PACKET],
     t_max: &mut [f32; PACKET],
@@ -1703,9 +1765,9 @@ fn lanes_tri(
         for l in 0..4 {
             let i = 4 * q + l;
             let found = best.found >> i & 1 != 0;
-            if fast >> l & 1 != 0 && beats(ta[l], slot, t_max[i], found.then_some(best.slot[i])) {
+            if fast >> l & 1 != 0 && beats(ta[l], prim, t_max[i], found.then_some(best.prim[i])) {
                 t_max[i] = ta[l];
-                (best.slot[i], best.u[i], best.v[i]) = (slot, ua[l], va[l]);
+                (best.prim[i], best.u[i], best.v[i]) = (prim, ua[l], va[l]);
                 best.found |= 1 << i;
             }
         }
@@ -1723,7 +1785,7 @@ fn lanes_tri(
 unsafe fn lanes_tri_avx2(
     space: &SpaceLanes,
     tri: &[[f32; 3]; 3],
-    slot: u32,
+    prim: u32,
     rays: u32,
     t_min: &[f32; PACKET],
     t_max: &mut [f32; PACKET],
@@ -1732,7 +1794,7 @@ unsafe fn lanes_tri_avx2(
     use super::wide::watertight8_avx2;
     use std::arch::x86_64::*;
     let mut slow_all = 0;
-    let slot_v = _mm256_set1_epi32(slot as i32);
+    let prim_v = _mm256_set1_epi32(prim as i32);
     for g in 0..PACKET / 8 {
         let gm = (rays >> (8 * g)) & 0xFF;
         if gm == 0 {
@@ -1752,11 +1814,12 @@ unsafe fn lanes_tri_avx2(
             slow_all |= h.slow << (8 * g);
             let (t, fast) = (h.t, h.fast);
             let before = _mm256_cmp_ps::<_CMP_LT_OQ>(t, t_hi);
-            // better = t < t_hi || (t == t_hi && slot < best slot): slots are below 2^31.
-            let best_slot = _mm256_load_si256(best.slot.as_ptr().add(8 * g) as *const __m256i);
+            // better = t < t_hi || (t == t_hi && prim < best prim): prims are below 2^31
+            // (`Bvh::build`).
+            let best_prim = _mm256_load_si256(best.prim.as_ptr().add(8 * g) as *const __m256i);
             let tie = _mm256_and_ps(
                 _mm256_cmp_ps::<_CMP_EQ_OQ>(t, t_hi),
-                _mm256_castsi256_ps(_mm256_cmpgt_epi32(best_slot, slot_v)),
+                _mm256_castsi256_ps(_mm256_cmpgt_epi32(best_prim, prim_v)),
             );
             let better = _mm256_and_ps(fast, _mm256_or_ps(before, tie));
             let tm = _mm256_movemask_ps(better) as u32 & gm;
@@ -1771,20 +1834,20 @@ unsafe fn lanes_tri_avx2(
             let (bu, bv) = (ld(&best.u), ld(&best.v));
             _mm256_store_ps(best.u.as_mut_ptr().add(8 * g), keep_t(bu, h.u));
             _mm256_store_ps(best.v.as_mut_ptr().add(8 * g), keep_t(bv, h.v));
-            let ns = _mm256_blendv_epi8(best_slot, slot_v, active);
-            _mm256_store_si256(best.slot.as_mut_ptr().add(8 * g) as *mut __m256i, ns);
+            let ns = _mm256_blendv_epi8(best_prim, prim_v, active);
+            _mm256_store_si256(best.prim.as_mut_ptr().add(8 * g) as *mut __m256i, ns);
             best.found |= tm << (8 * g);
         }
     }
     slow_all
 }
 
-/// Whether a hit at `t` in leaf-order `slot` beats the best so far, at `t_hi` in `best_slot`
-/// (`None`: no hit yet, `t_hi` the ray's `t_max`): the least `(t, slot)` wins, so the best hit
+/// Whether a hit at `t` on triangle `prim` beats the best so far, at `t_hi` on `best_prim`
+/// (`None`: no hit yet, `t_hi` the ray's `t_max`): the least `(t, prim)` wins, so the best hit
 /// does not depend on the order in which a ray meets its candidates ([`Bvh::take`]).
 #[inline(always)]
-fn beats(t: f32, slot: u32, t_hi: f32, best_slot: Option<u32>) -> bool {
-    t < t_hi || best_slot.is_some_and(|s| t == t_hi && slot < s)
+fn beats(t: f32, prim: u32, t_hi: f32, best_prim: Option<u32>) -> bool {
+    t < t_hi || best_prim.is_some_and(|p| t == t_hi && prim < p)
 }
 
 /// Largest component (no NaN handling: callers pass none).
@@ -1850,31 +1913,34 @@ impl Collapse<'_> {
         self.nodes.push(Node8::EMPTY);
         let mut out = Node8::EMPTY;
         for (k, c) in kids.iter().enumerate() {
-            let child = if c.is_leaf() {
+            let (child, n) = if c.is_leaf() {
                 self.leaf(c)
             } else {
                 let [l, r] = self.pairs[c.a as usize];
-                self.node(&[l, r])
+                (self.node(&[l, r]), 0)
             };
-            out.set_child(k, c.min, c.max, child, c.n);
+            out.set_child(k, c.min, c.max, child, n);
         }
         self.nodes[idx] = out;
         idx as u32
     }
 
     /// Emits the blocks of a binary leaf; returns the first one's index.
-    fn leaf(&mut self, n: &Node) -> u32 {
+    fn leaf(&mut self, n: &Node) -> (u32, u32) {
         self.leaves += 1;
         let first = self.blocks.len();
-        for chunk in self.refs[n.a as usize..(n.a + n.n) as usize].chunks(4) {
-            let lane = |k: usize| chunk[k.min(chunk.len() - 1)].idx();
+        let mut ids: Vec<u32> = self.refs[n.a as usize..(n.a + n.n) as usize].iter().map(|r| r.idx()).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        for chunk in ids.chunks(4) {
+            let lane = |k: usize| chunk[k.min(chunk.len() - 1)];
             let t: [TriVerts; 4] = std::array::from_fn(|k| verts(&self.tris[lane(k) as usize]));
             self.blocks.push(Tri4 {
                 v: std::array::from_fn(|j| std::array::from_fn(|a| Vec4::from_array(t.map(|tri| tri[j][a])))),
                 prim: std::array::from_fn(lane),
             });
         }
-        first as u32
+        (first as u32, ids.len() as u32)
     }
 }
 
@@ -1944,6 +2010,13 @@ impl PrimRef {
         let [a, b, c] = t.map(Vec3A::from_array);
         let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
         PrimRef { lo: lo.extend((idx & 0xFFFF) as f32), hi: hi.extend((idx >> 16) as f32) }
+    }
+
+    fn from_box(lo: [f32; 3], hi: [f32; 3], idx: u32) -> Self {
+        PrimRef {
+            lo: Vec3A::from_array(lo).extend((idx & 0xFFFF) as f32),
+            hi: Vec3A::from_array(hi).extend((idx >> 16) as f32),
+        }
     }
 
     #[inline(always)]
@@ -2466,17 +2539,33 @@ mod tests {
                 hits += 1;
                 assert!(!g.t.is_nan() && !g.u.is_nan() && !g.v.is_nan());
                 assert!(g.t > t_min && g.t < t_max);
-                // Same triangle test on both sides, so the closest t is
-                // bit-identical; only exact ties may pick another triangle.
-                assert_eq!(g.t, w.t, "ray {k} {ray:?}: bvh {g:?} brute {w:?}");
-                if g.prim != w.prim {
-                    let rs = RaySpace::new(ray.origin.to_array(), ray.dir.to_array()).unwrap();
-                    let h = triangle::intersect(&rs, &verts(&tris[g.prim as usize]), t_min, t_max).unwrap();
-                    assert_eq!(h.t, g.t, "tie must be an exact tie");
-                }
+                // Same triangle test on both sides, and exact ties go to the lower input
+                // index on both (the brute force keeps the first of equal hits): the very
+                // same hit, bit for bit.
+                assert_eq!(hit_bits(got), hit_bits(want), "ray {k} {ray:?}: bvh {g:?} brute {w:?}");
             }
         }
         hits
+    }
+
+    #[test]
+    fn presplit_long_slivers_among_small_triangles_match_brute_force() {
+        // Long diagonal slivers across a cloud of small triangles: they are pre-split, and
+        // every ray must still find exactly the brute-force closest hit and occlusion.
+        let mut rng = Rng(77);
+        let mut tris = Vec::new();
+        for _ in 0..3000 {
+            let c = rng.vec(-10.0, 10.0);
+            tris.push([c + rng.vec(-0.3, 0.3), c + rng.vec(-0.3, 0.3), c + rng.vec(-0.3, 0.3)]);
+        }
+        for _ in 0..60 {
+            let (a, b) = (rng.vec(-10.0, 10.0), rng.vec(-10.0, 10.0));
+            tris.push([a, b, b + rng.vec(-0.5, 0.5)]);
+        }
+        let bvh = Bvh::build(&tris);
+        bvh.validate().unwrap();
+        assert!(refs_stored(&bvh) > bvh.triangle_count() + 100, "the slivers were not pre-split");
+        assert!(assert_matches_brute(&bvh, &tris, &mut rng, 30_000) > 3000);
     }
 
     #[test]
@@ -2822,61 +2911,90 @@ mod tests {
             let (tris, _) = cube_mesh(n, s);
             let bvh = Bvh::build(&tris);
             bvh.validate().unwrap();
-            let mut rng = Rng((1000 + e) as u64);
-            let grid = |k: f32| (k * 2.0 / n as f32 - 1.0) * s;
-            let surface_point = |rng: &mut Rng| {
-                let axis = rng.below(3);
-                let side = if rng.below(2) == 0 { -s } else { s };
-                // half-integer grid coordinates: vertices, edge midpoints,
-                // quad centres; 0 and n are the cube's edges and corners.
-                let mut uv = [0.0; 2];
-                for c in &mut uv {
-                    *c = grid(rng.below(2 * n as usize + 1) as f32 * 0.5);
-                }
-                let mut p = [0.0; 3];
-                p[axis] = side;
-                p[(axis + 1) % 3] = uv[0];
-                p[(axis + 2) % 3] = uv[1];
-                Vec3::from_array(p)
-            };
-            let check = |ray: Ray, t: f32| {
-                let hit = isect(&bvh, &ray, 0.0, f32::INFINITY).unwrap_or_else(|| panic!("2^{e} leak: {ray:?}"));
-                assert!((hit.t - t).abs() <= 1e-4 * t, "2^{e}: {ray:?} t = {} want {t}", hit.t);
-                assert!(occl(&bvh, &ray, 0.0, f32::INFINITY));
-            };
-            for _ in 0..25_000 {
-                let p = surface_point(&mut rng);
-                // Outside every face plane through p by a margin, so the ray
-                // enters at p at a non-grazing angle to all adjacent faces.
-                let off = Vec3::from_array(std::array::from_fn(|i| {
-                    if p[i].abs() == s {
-                        p[i].signum() * rng.range(0.3, 3.0) * s
-                    } else {
-                        rng.range(-2.0, 2.0) * s
-                    }
-                }));
-                check(Ray::new(p + off, -off), 1.0);
+            cube_edge_rays(&bvh, n, s, e);
+        }
+    }
+
+    #[test]
+    fn watertight_presplit_cube_exact_edge_and_vertex_rays_never_miss() {
+        // The same rays at a coarse cube (4x4 quads a face) around a dense little icosphere:
+        // the cube's triangles are far larger than the median, so they are pre-split into
+        // pieces across several leaves, whose boxes must still let no ray through.
+        for e in [-100, 0, 100] {
+            let s = 2f32.powi(e);
+            let n = 4;
+            let (mut tris, _) = cube_mesh(n, s);
+            let cube = tris.len();
+            tris.extend(icosphere(3).0.iter().map(|t| t.map(|p| p * (0.2 * s))));
+            let bvh = Bvh::build(&tris);
+            bvh.validate().unwrap();
+            assert!(refs_stored(&bvh) > tris.len() + cube / 2, "the cube's triangles were not pre-split");
+            cube_edge_rays(&bvh, n, s, e);
+        }
+    }
+
+    /// References the tree holds: a pre-split triangle counts once per leaf holding it.
+    fn refs_stored(bvh: &Bvh) -> usize {
+        bvh.nodes.iter().flat_map(|n| n.count).map(|c| c as usize).sum()
+    }
+
+    /// The rays of `watertight_cube_exact_edge_and_vertex_rays_never_miss_at_huge_and_tiny_scales`
+    /// against `cube_mesh(n, 2^e)` (and whatever lies inside it).
+    fn cube_edge_rays(bvh: &Bvh, n: u32, s: f32, e: i32) {
+        let mut rng = Rng((1000 + e) as u64);
+        let grid = |k: f32| (k * 2.0 / n as f32 - 1.0) * s;
+        let surface_point = |rng: &mut Rng| {
+            let axis = rng.below(3);
+            let side = if rng.below(2) == 0 { -s } else { s };
+            // half-integer grid coordinates: vertices, edge midpoints,
+            // quad centres; 0 and n are the cube's edges and corners.
+            let mut uv = [0.0; 2];
+            for c in &mut uv {
+                *c = grid(rng.below(2 * n as usize + 1) as f32 * 0.5);
             }
-            for _ in 0..10_000 {
-                let p = surface_point(&mut rng);
-                let steps = [0.0, 0.0, 0.25, -0.25, 0.5, -0.5];
-                let d = Vec3::from_array(std::array::from_fn(|i| {
-                    if p[i].abs() == s {
-                        -p[i].signum() * [1.0, 0.5, 0.25][rng.below(3)] * s
-                    } else {
-                        steps[rng.below(steps.len())] * s
-                    }
-                }));
-                // o = p - 2 d is exact, so the ray passes exactly through p.
-                check(Ray::new(p - d * 2.0, d), 2.0);
-            }
-            // Rays in the face plane z = +-s (and along cube edges): they
-            // enter through the x = -s face's boundary edge at t = 2.
-            for k in 0..=2 * n {
-                for z in [-s, s] {
-                    let y = grid(k as f32 * 0.5);
-                    check(Ray::new(Vec3::new(-3.0 * s, y, z), Vec3::X * s), 2.0);
+            let mut p = [0.0; 3];
+            p[axis] = side;
+            p[(axis + 1) % 3] = uv[0];
+            p[(axis + 2) % 3] = uv[1];
+            Vec3::from_array(p)
+        };
+        let check = |ray: Ray, t: f32| {
+            let hit = isect(bvh, &ray, 0.0, f32::INFINITY).unwrap_or_else(|| panic!("2^{e} leak: {ray:?}"));
+            assert!((hit.t - t).abs() <= 1e-4 * t, "2^{e}: {ray:?} t = {} want {t}", hit.t);
+            assert!(occl(bvh, &ray, 0.0, f32::INFINITY));
+        };
+        for _ in 0..25_000 {
+            let p = surface_point(&mut rng);
+            // Outside every face plane through p by a margin, so the ray
+            // enters at p at a non-grazing angle to all adjacent faces.
+            let off = Vec3::from_array(std::array::from_fn(|i| {
+                if p[i].abs() == s {
+                    p[i].signum() * rng.range(0.3, 3.0) * s
+                } else {
+                    rng.range(-2.0, 2.0) * s
                 }
+            }));
+            check(Ray::new(p + off, -off), 1.0);
+        }
+        for _ in 0..10_000 {
+            let p = surface_point(&mut rng);
+            let steps = [0.0, 0.0, 0.25, -0.25, 0.5, -0.5];
+            let d = Vec3::from_array(std::array::from_fn(|i| {
+                if p[i].abs() == s {
+                    -p[i].signum() * [1.0, 0.5, 0.25][rng.below(3)] * s
+                } else {
+                    steps[rng.below(steps.len())] * s
+                }
+            }));
+            // o = p - 2 d is exact, so the ray passes exactly through p.
+            check(Ray::new(p - d * 2.0, d), 2.0);
+        }
+        // Rays in the face plane z = +-s (and along cube edges): they
+        // enter through the x = -s face's boundary edge at t = 2.
+        for k in 0..=2 * n {
+            for z in [-s, s] {
+                let y = grid(k as f32 * 0.5);
+                check(Ray::new(Vec3::new(-3.0 * s, y, z), Vec3::X * s), 2.0);
             }
         }
     }

@@ -8,6 +8,7 @@
 //! overflow or underflow cases.
 
 mod bvh;
+mod presplit;
 mod triangle;
 mod wide;
 
