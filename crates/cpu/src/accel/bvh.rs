@@ -2925,7 +2925,7 @@ mod tests {
             let n = 4;
             let (mut tris, _) = cube_mesh(n, s);
             let cube = tris.len();
-            tris.extend(icosphere(3).0.iter().map(|t| t.map(|p| p * (0.2 * s))));
+            tris.extend(icosphere(4).0.iter().map(|t| t.map(|p| p * (0.2 * s))));
             let bvh = Bvh::build(&tris);
             bvh.validate().unwrap();
             assert!(refs_stored(&bvh) > tris.len() + cube / 2, "the cube's triangles were not pre-split");

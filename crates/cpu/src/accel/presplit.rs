@@ -13,9 +13,11 @@
 //! median triangle box's. Karras & Aila cut every triangle by priority; on meshes of evenly
 //! sized triangles (the bunny, the 1M-triangle sphere) that only added references and cost
 //! 5-9 % of their ray speed, while the triangles of Sponza that matter are far above the
-//! median (measured on Sponza: at 4 medians its primary rays gained 7 % but its shadow rays
-//! lost 6 %; at 32, +6 % and -1 %). Those share at most [`BUDGET`] extra references per
-//! triangle of the mesh, in proportion to Karras & Aila's priority
+//! median (measured on Sponza, the BVH alone: at 4 medians its primary rays gained 7 % but
+//! its shadow rays lost 6 %; at 32, +6 % and -1 %). Those share at most [`BUDGET`] extra
+//! references per triangle of the mesh (0.1: Sponza's primary rays gained as much as with
+//! 0.3, for a third of the extra build time and memory), in proportion to Karras & Aila's
+//! priority
 //! `(2^-level * (A_box - A_ideal))^(1/3)`, `level` the coarsest grid level whose plane
 //! crosses the box.
 //!
@@ -29,7 +31,7 @@
 use rayon::prelude::*;
 
 /// Extra references allowed, as a fraction of the triangle count.
-pub(super) const BUDGET: f64 = 0.3;
+pub(super) const BUDGET: f64 = 0.1;
 
 /// A triangle is cut where its box's excess half area is above this many median box areas.
 pub(super) const EXCESS: f64 = 32.0;
