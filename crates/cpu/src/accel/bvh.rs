@@ -382,6 +382,45 @@ impl RayLanes {
         }
         mask
     }
+
+    /// [`RayLanes::test_child_avx2`] for lanes that all have the shifted origins `on`, `of`
+    /// (a camera packet): each plane's distance from the origin is formed once, not per lane;
+    /// the same operations on the same values, so the same mask.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn test_child_same_org_avx2(
+        &self,
+        n: &Node8,
+        k: usize,
+        near: [usize; 3],
+        on: [f32; 3],
+        of: [f32; 3],
+    ) -> u32 {
+        use std::arch::x86_64::*;
+        // Element by element, not with array `map` (see `Tri4::candidates8_avx2`).
+        let dn = |a: usize| _mm256_set1_ps(n.b[a][near[a]][k] - on[a]);
+        let df = |a: usize| _mm256_set1_ps(n.b[a][1 - near[a]][k] - of[a]);
+        let (dn, df) = ([dn(0), dn(1), dn(2)], [df(0), df(1), df(2)]);
+        let mut mask = 0;
+        for h in 0..PACKET / 8 {
+            // SAFETY: as in `test_child_avx2`.
+            unsafe {
+                let mut tn = _mm256_load_ps(self.t_min.as_ptr().add(8 * h));
+                let mut tf = _mm256_load_ps(self.t_max.as_ptr().add(8 * h));
+                for a in 0..3 {
+                    let inv = _mm256_load_ps(self.inv[a].as_ptr().add(8 * h));
+                    tn = _mm256_max_ps(_mm256_mul_ps(dn[a], inv), tn);
+                    tf = _mm256_min_ps(_mm256_mul_ps(df[a], inv), tf);
+                }
+                mask |= (_mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32) << (8 * h);
+            }
+        }
+        mask
+    }
 }
 
 impl Packet {
@@ -426,7 +465,8 @@ impl Packet {
             }
         }
         let near = [sign as usize & 1, (sign as usize >> 1) & 1, (sign as usize >> 2) & 1];
-        self.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near });
+        let same_org = near_lo == near_hi && far_lo == far_hi;
+        self.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near, same_org });
         (self.t_min_lo, self.t_max_hi) = self.lanes.t_bounds(self.valid);
     }
 }
@@ -893,7 +933,8 @@ impl Bvh {
             let near = [sign & 1, (sign >> 1) & 1, (sign >> 2) & 1];
             let (near_lo, near_hi, far_lo, far_hi) = (near_lo.into(), near_hi.into(), far_lo.into(), far_hi.into());
             let (inv_lo, inv_hi) = (inv_lo.into(), inv_hi.into());
-            p.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near });
+            let same_org = near_lo == near_hi && far_lo == far_hi;
+            p.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near, same_org });
         }
         (p.t_min_lo, p.t_max_hi) = (t_lo, t_hi);
         (guard, by_sign)
@@ -969,7 +1010,9 @@ impl Bvh {
                 hit &= hit - 1;
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: as above.
-                let m = if AVX2 {
+                let m = if AVX2 && ia.same_org {
+                    unsafe { p.lanes.test_child_same_org_avx2(node, k, ia.near, ia.near_lo, ia.far_lo) }
+                } else if AVX2 {
                     unsafe { p.lanes.test_child_avx2(node, k, ia.near) }
                 } else {
                     p.lanes.test_child(node, k, ia.near)

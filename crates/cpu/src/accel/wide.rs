@@ -200,6 +200,9 @@ pub(crate) struct IaBundle {
     pub inv_lo: [f32; 3],
     pub inv_hi: [f32; 3],
     pub near: [usize; 3],
+    /// Every ray has the same shifted origins (`near_lo == near_hi`, `far_lo == far_hi`): a
+    /// camera packet.
+    pub same_org: bool,
 }
 
 impl IaBundle {
