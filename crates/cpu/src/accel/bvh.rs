@@ -549,7 +549,12 @@ impl Bvh {
         let tri_count = refs.len();
         let grid = presplit::Grid::new(bounds.min.to_array(), bounds.max.to_array());
         let tri_box = |r: &PrimRef| (verts(&tris[r.idx() as usize]), (r.lo().to_array(), r.hi().to_array()));
-        let splits = presplit::plan(&grid, refs.len(), |i| tri_box(&refs[i]));
+        let splits = presplit::plan(
+            &grid,
+            refs.len(),
+            |i| (refs[i].lo().to_array(), refs[i].hi().to_array()),
+            |i| verts(&tris[refs[i].idx() as usize]),
+        );
         if splits.iter().any(|&s| s > 0) {
             refs = refs
                 .par_iter()
@@ -1972,9 +1977,23 @@ impl Collapse<'_> {
     fn leaf(&mut self, n: &Node) -> (u32, u32) {
         self.leaves += 1;
         let first = self.blocks.len();
-        let mut ids: Vec<u32> = self.refs[n.a as usize..(n.a + n.n) as usize].iter().map(|r| r.idx()).collect();
-        ids.sort_unstable();
-        ids.dedup();
+        // A pre-split triangle's pieces may share a leaf: it is stored once (no allocation:
+        // a leaf holds at most MAX_LEAF references).
+        let refs = &self.refs[n.a as usize..(n.a + n.n) as usize];
+        let mut buf = [0u32; MAX_LEAF];
+        for (d, r) in buf.iter_mut().zip(refs) {
+            *d = r.idx();
+        }
+        let all = &mut buf[..refs.len()];
+        all.sort_unstable();
+        let mut len = 0;
+        for i in 0..all.len() {
+            if len == 0 || all[len - 1] != all[i] {
+                all[len] = all[i];
+                len += 1;
+            }
+        }
+        let ids = &all[..len];
         for chunk in ids.chunks(4) {
             let lane = |k: usize| chunk[k.min(chunk.len() - 1)];
             let t: [TriVerts; 4] = std::array::from_fn(|k| verts(&self.tris[lane(k) as usize]));

@@ -119,33 +119,47 @@ fn excess(t: &[[f32; 3]; 3], (lo, hi): PieceBox) -> (f64, f64) {
     (area, area - ideal)
 }
 
-/// The cuts each of the `n` triangles gets (`tri(i)`: triangle `i` and its box): 0 for all
-/// but the badly boxed ones (see the module notes), which share `BUDGET * n` cuts by
-/// priority. Deterministic: it does not depend on the thread count.
-pub(super) fn plan(grid: &Grid, n: usize, tri: impl Fn(usize) -> ([[f32; 3]; 3], PieceBox) + Sync) -> Vec<u32> {
+/// The cuts each of the `n` triangles gets (`bx(i)`: triangle `i`'s box, `tri(i)`: its
+/// vertices): 0 for all but the badly boxed ones (see the module notes), which share
+/// `BUDGET * n` cuts by priority. The median box area is taken over every `n / 4096`-th
+/// triangle (exact for smaller meshes), and a triangle whose box alone is below the limit is
+/// passed over without its excess: a 1M-triangle mesh costs milliseconds. Deterministic: it
+/// does not depend on the thread count.
+pub(super) fn plan(
+    grid: &Grid,
+    n: usize,
+    bx: impl Fn(usize) -> PieceBox + Sync,
+    tri: impl Fn(usize) -> [[f32; 3]; 3] + Sync,
+) -> Vec<u32> {
     let mut splits = vec![0u32; n];
     if n == 0 {
         return splits;
     }
-    let ex: Vec<(f64, f64)> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let (t, b) = tri(i);
-            excess(&t, b)
-        })
-        .collect();
-    let mut areas: Vec<f64> = ex.iter().map(|e| e.0).collect();
-    let median = *areas.select_nth_unstable_by(n / 2, f64::total_cmp).1;
+    let area = |i: usize| {
+        let (lo, hi) = bx(i);
+        half_area(lo.map(f64::from), hi.map(f64::from))
+    };
+    let stride = (n / 4096).max(1);
+    let mut sample: Vec<f64> = (0..n).step_by(stride).map(area).collect();
+    let mid = sample.len() / 2;
+    let median = *sample.select_nth_unstable_by(mid, f64::total_cmp).1;
     let limit = EXCESS * median;
-    let eligible: Vec<usize> = (0..n).filter(|&i| ex[i].1 > limit).collect();
-    let prio: Vec<f64> = eligible
-        .par_iter()
-        .map(|&i| {
-            let (_, (lo, hi)) = tri(i);
-            let Some((_, _, level)) = grid.plane(lo, hi) else { return 0.0 };
-            (ex[i].1 / (grid.ext * grid.ext) * (-f64::from(level)).exp2()).cbrt()
+    let (eligible, prio): (Vec<usize>, Vec<f64>) = (0..n)
+        .into_par_iter()
+        .filter_map(|i| {
+            // The excess is below the box's own area.
+            if !(area(i) > limit) {
+                return None;
+            }
+            let (lo, hi) = bx(i);
+            let e = excess(&tri(i), (lo, hi)).1;
+            if !(e > limit) {
+                return None;
+            }
+            let Some((_, _, level)) = grid.plane(lo, hi) else { return Some((i, 0.0)) };
+            Some((i, (e / (grid.ext * grid.ext) * (-f64::from(level)).exp2()).cbrt()))
         })
-        .collect();
+        .unzip();
     for (&i, s) in eligible.iter().zip(allot(&prio, (BUDGET * n as f64).floor() as u64)) {
         splits[i] = s;
     }
@@ -345,7 +359,7 @@ mod tests {
                 tris.push([[x, y, 0.0], [x + 1.0, y, 0.0], [x, y + 1.0, 0.0]]);
             }
         }
-        let plan_of = |tris: &Vec<[[f32; 3]; 3]>| plan(&g, tris.len(), |i| (tris[i], tri_box(&tris[i])));
+        let plan_of = |tris: &Vec<[[f32; 3]; 3]>| plan(&g, tris.len(), |i| tri_box(&tris[i]), |i| tris[i]);
         assert!(plan_of(&tris).iter().all(|&s| s == 0));
         // Ten long diagonal slivers among them: only those are cut, within the budget.
         let even = tris.len();
