@@ -254,8 +254,8 @@ fn axes_of(c: usize) -> [usize; 3] {
     }
 }
 
-/// The best hit so far of each ray of a closest-hit packet, struct-of-arrays: its leaf-order
-/// prim id, `u`, `v` (the distance is the lane's `t_max`); `found` has a bit per ray with a
+/// The best hit so far of each ray of a closest-hit packet, struct-of-arrays: its prim id,
+/// `u`, `v` (the distance is the lane's `t_max`); `found` has a bit per ray with a
 /// hit. A lane without a hit holds prim 0, which no tie can beat (see [`Bvh::take`]).
 #[derive(Clone, Copy)]
 #[repr(C, align(32))]
@@ -465,8 +465,7 @@ impl Packet {
             }
         }
         let near = [sign as usize & 1, (sign as usize >> 1) & 1, (sign as usize >> 2) & 1];
-        let same_org = near_lo == near_hi && far_lo == far_hi;
-        self.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near, same_org });
+        self.ia = Some(IaBundle::new([near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi], near));
         (self.t_min_lo, self.t_max_hi) = self.lanes.t_bounds(self.valid);
     }
 }
@@ -533,54 +532,45 @@ impl Bvh {
             };
         }
 
-        let bounds = refs
-            .par_iter()
-            .fold(
-                || Aabb::EMPTY,
-                |mut b, r| {
-                    b.grow(r.lo(), r.hi());
-                    b
-                },
-            )
-            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+        let scan_par = |refs: &[PrimRef]| {
+            refs.par_iter()
+                .fold(
+                    || (Aabb::EMPTY, Aabb::EMPTY),
+                    |(mut b, mut c), r| {
+                        b.grow(r.lo(), r.hi());
+                        c.grow_point(r.centroid2());
+                        (b, c)
+                    },
+                )
+                .reduce(|| (Aabb::EMPTY, Aabb::EMPTY), |a, b| (a.0.union(&b.0), a.1.union(&b.1)))
+        };
+        let (bounds, mut cbounds) = scan_par(&refs);
 
         // Badly boxed triangles become several references (`presplit`); `tri_count` counts
         // triangles, not references.
         let tri_count = refs.len();
         let grid = presplit::Grid::new(bounds.min.to_array(), bounds.max.to_array());
-        let tri_box = |r: &PrimRef| (verts(&tris[r.idx() as usize]), (r.lo().to_array(), r.hi().to_array()));
-        let splits = presplit::plan(
-            &grid,
-            refs.len(),
-            |i| (refs[i].lo().to_array(), refs[i].hi().to_array()),
-            |i| verts(&tris[refs[i].idx() as usize]),
-        );
+        let ref_box = |r: &PrimRef| (r.lo().to_array(), r.hi().to_array());
+        let ref_tri = |r: &PrimRef| verts(&tris[r.idx() as usize]);
+        let splits = presplit::plan(&grid, refs.len(), |i| ref_box(&refs[i]), |i| ref_tri(&refs[i]));
         if splits.iter().any(|&s| s > 0) {
-            refs = refs
-                .par_iter()
-                .zip(&splits)
-                .flat_map_iter(|(r, &s)| {
-                    let mut boxes = Vec::new();
-                    if s == 0 {
-                        boxes.push((r.lo().to_array(), r.hi().to_array()));
-                    } else {
-                        let (t, b) = tri_box(r);
-                        presplit::cut(&grid, &t, b, s, &mut boxes);
-                    }
-                    boxes.into_iter().map(|(lo, hi)| PrimRef::from_box(lo, hi, r.idx()))
-                })
-                .collect();
+            // Few triangles are cut (a fraction of the mesh): one sequential pass.
+            let extra: usize = splits.iter().map(|&s| s as usize).sum();
+            let mut cut = Vec::with_capacity(refs.len() + extra);
+            let mut boxes = Vec::new();
+            for (r, &s) in refs.iter().zip(&splits) {
+                if s == 0 {
+                    cut.push(*r);
+                    continue;
+                }
+                boxes.clear();
+                presplit::cut(&grid, &ref_tri(r), ref_box(r), s, &mut boxes);
+                cut.extend(boxes.iter().map(|&(lo, hi)| PrimRef::from_box(lo, hi, r.idx())));
+            }
+            refs = cut;
+            // The pieces' boxes lie in the triangles' (`bounds` holds); their centres moved.
+            cbounds = scan_par(&refs).1;
         }
-        let cbounds = refs
-            .par_iter()
-            .fold(
-                || Aabb::EMPTY,
-                |mut c, r| {
-                    c.grow_point(r.centroid2());
-                    c
-                },
-            )
-            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
 
         // SAH areas are computed on extents scaled to the scene, so huge
         // scenes (1e30) don't overflow and tiny ones (1e-30) don't underflow.
@@ -936,10 +926,8 @@ impl Bvh {
         if let Some(sign) = by_sign.iter().position(|&g| g == all).filter(|_| !guard && all.count_ones() >= IA_MIN_RAYS)
         {
             let near = [sign & 1, (sign >> 1) & 1, (sign >> 2) & 1];
-            let (near_lo, near_hi, far_lo, far_hi) = (near_lo.into(), near_hi.into(), far_lo.into(), far_hi.into());
-            let (inv_lo, inv_hi) = (inv_lo.into(), inv_hi.into());
-            let same_org = near_lo == near_hi && far_lo == far_hi;
-            p.ia = Some(IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near, same_org });
+            let b = [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi].map(|v| v.to_array());
+            p.ia = Some(IaBundle::new(b, near));
         }
         (p.t_min_lo, p.t_max_hi) = (t_lo, t_hi);
         (guard, by_sign)
@@ -1694,7 +1682,8 @@ impl Bvh {
     /// hit is the least `(t, prim)`: on an exact tie in `t` the lower prim id (input index)
     /// wins, so the result does not depend on the order in which nodes are visited (ISA,
     /// packet or single ray, thread), nor on which of a pre-split triangle's leaves it is met
-    /// in, nor on the tree at all: it is the brute-force answer. A two-block leaf is tested in one 8-lane pass where `AVX2`.
+    /// in, nor on the tree at all: it is the brute-force answer. A two-block leaf is tested in
+    /// one 8-lane pass where `AVX2`.
     #[inline(always)]
     fn leaf<const ANY: bool, const AVX2: bool>(
         &self,
@@ -1781,7 +1770,7 @@ impl Bvh {
 }
 
 /// One triangle (`tri[j]`: vertex j along the sheared space's axes, prim id `prim`) against
-/// the rays `rays` of a packet's lanes ([`quad_candidates`]): a fast hit that beats the
+/// the rays `rays` of a packet's lanes ([`watertight4`]): a fast hit that beats the
 /// lane's best (`t < t_max`, or a tie with a lower prim) becomes it. Returns the lanes
 /// that need the scalar test's fallback.
 #[inline(always)]
@@ -1973,7 +1962,8 @@ impl Collapse<'_> {
         idx as u32
     }
 
-    /// Emits the blocks of a binary leaf; returns the first one's index.
+    /// Emits the blocks of a binary leaf; returns the first one's index and the number of
+    /// distinct triangles stored.
     fn leaf(&mut self, n: &Node) -> (u32, u32) {
         self.leaves += 1;
         let first = self.blocks.len();

@@ -206,6 +206,15 @@ pub(crate) struct IaBundle {
 }
 
 impl IaBundle {
+    /// The bundle of the given bounds of its rays' shifted origins and inverse directions,
+    /// whose near planes are `near`.
+    #[inline(always)]
+    pub fn new(bounds: [[f32; 3]; 6], near: [usize; 3]) -> IaBundle {
+        let [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi] = bounds;
+        let same_org = near_lo == near_hi && far_lo == far_hi;
+        IaBundle { near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi, near, same_org }
+    }
+
     /// Conservative slab test of all eight children for the bundle against `[t_min, t_max]`
     /// (the least `t_min` and greatest `t_max` of its rays): the hit mask, and where `NEAR`
     /// the entry distances (a lower bound of every ray's; zeros otherwise).
