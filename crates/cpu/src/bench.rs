@@ -364,7 +364,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             };
             #[cfg(feature = "embree-baseline")]
             let embree = |p: &[BenchRay], s: &[BenchRay], a: &[BenchRay]| {
-                opts.baseline.then(|| crate::bench_embree::measure(&scene_triangles(scene), p, s, a, runs))
+                opts.baseline.then(|| crate::bench_embree::measure(&scene_triangles(scene), p, s, a, runs, threads))
             };
             #[cfg(not(feature = "embree-baseline"))]
             let embree = |_: &[BenchRay], _: &[BenchRay], _: &[BenchRay]| None;
@@ -424,8 +424,9 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
         });
 
         #[cfg(feature = "embree-baseline")]
-        let embree =
-            opts.baseline.then(|| crate::bench_embree::measure(&scene_triangles(scene), &primary, &shadow, &ao, runs));
+        let embree = opts
+            .baseline
+            .then(|| crate::bench_embree::measure(&scene_triangles(scene), &primary, &shadow, &ao, runs, threads));
         #[cfg(not(feature = "embree-baseline"))]
         let embree = None;
         let render_s = median(

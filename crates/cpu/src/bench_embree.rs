@@ -21,14 +21,57 @@ fn to_ray(r: &BenchRay) -> Ray {
     )
 }
 
-/// Build time (median of `runs`, Embree's own threads) and throughput on the three ray sets.
+/// Restricts the calling thread, and the threads it starts from now on, to the first `n`
+/// CPUs it may run on (no change when it may run on `n` or fewer); dropping it restores the
+/// mask. Embree builds with its own TBB threads, which start from this thread and inherit the
+/// mask: so Embree's build runs on as many cores as illum's (`--threads`).
+struct Pin(Option<libc::cpu_set_t>);
+
+impl Pin {
+    fn first_cpus(n: usize) -> Pin {
+        // SAFETY: plain calls on a zeroed, correctly sized cpu_set_t for the calling thread.
+        unsafe {
+            let mut old: libc::cpu_set_t = std::mem::zeroed();
+            let size = std::mem::size_of::<libc::cpu_set_t>();
+            if libc::sched_getaffinity(0, size, &mut old) != 0 {
+                return Pin(None);
+            }
+            let cpus: Vec<usize> = (0..libc::CPU_SETSIZE as usize).filter(|&c| libc::CPU_ISSET(c, &old)).collect();
+            if cpus.len() <= n {
+                return Pin(None);
+            }
+            let mut new: libc::cpu_set_t = std::mem::zeroed();
+            for &c in &cpus[..n.max(1)] {
+                libc::CPU_SET(c, &mut new);
+            }
+            if libc::sched_setaffinity(0, size, &new) != 0 {
+                return Pin(None);
+            }
+            Pin(Some(old))
+        }
+    }
+}
+
+impl Drop for Pin {
+    fn drop(&mut self) {
+        if let Some(old) = &self.0 {
+            // SAFETY: restores the mask read in `first_cpus`.
+            unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), old) };
+        }
+    }
+}
+
+/// Build time (median of `runs`, Embree's own TBB threads confined to `threads` cores, see
+/// [`Pin`]) and throughput on the three ray sets (traced on the calling rayon pool).
 pub fn measure(
     tris: &[[Vec3; 3]],
     primary: &[BenchRay],
     shadow: &[BenchRay],
     ao: &[BenchRay],
     runs: usize,
+    threads: usize,
 ) -> Throughput {
+    let pin = Pin::first_cpus(threads);
     let device = Device::new();
     let make_mesh = || {
         let mut mesh = TriangleMesh::unanimated(&device, tris.len(), tris.len() * 3);
@@ -61,6 +104,7 @@ pub fn measure(
     let mut scene = Scene::new(&device);
     scene.attach_geometry(make_mesh());
     let committed = scene.commit();
+    drop(pin);
     let closest = |rays: &[BenchRay]| {
         rays.par_chunks(CHUNK)
             .map(|c| {

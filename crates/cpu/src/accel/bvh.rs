@@ -582,10 +582,22 @@ impl Bvh {
         let mut build_pairs = vec![[Node::EMPTY; 2]];
         let root = flatten(root, sub, &mut build_pairs);
 
-        let mut c =
-            Collapse { pairs: &build_pairs, refs: &refs, tris, nodes: Vec::new(), blocks: Vec::new(), leaves: 0 };
+        // The blocks' count is at most the leaves' ceil(n / 4) (less where a leaf held pieces of one
+        // triangle); each wide node takes at least one binary node.
+        let leaf_blocks = |n: &Node| if n.is_leaf() { n.n.div_ceil(4) as usize } else { 0 };
+        let max_blocks = leaf_blocks(&root) + build_pairs[1..].iter().flatten().map(leaf_blocks).sum::<usize>();
+        let mut c = Collapse {
+            pairs: &build_pairs,
+            refs: &refs,
+            tris,
+            nodes: Vec::with_capacity(build_pairs.len() / 2 + 1),
+            blocks: Vec::with_capacity(max_blocks),
+            leaves: 0,
+        };
         c.node(&[root]);
-        let (nodes, blocks, leaves) = (c.nodes, c.blocks, c.leaves);
+        let (mut nodes, mut blocks, leaves) = (c.nodes, c.blocks, c.leaves);
+        nodes.shrink_to_fit();
+        blocks.shrink_to_fit();
         // Stack entries pack node and block indices into REF_BITS bits (2^28 blocks: 1G
         // triangles).
         assert!(nodes.len().max(blocks.len()) < 1 << REF_BITS, "Bvh::build: too many triangles for 28-bit refs");
@@ -1935,21 +1947,24 @@ struct Collapse<'a> {
 impl Collapse<'_> {
     /// Emits a wide node over `kids` (binary nodes), first opening the interior kid of
     /// largest area until there are [`WIDTH`]; returns its index.
-    fn node(&mut self, kids: &[Node]) -> u32 {
-        let mut kids = kids.to_vec();
-        while kids.len() < WIDTH {
-            let open = (0..kids.len()).filter(|&k| !kids[k].is_leaf()).max_by(|&a, &b| {
+    fn node(&mut self, first: &[Node]) -> u32 {
+        let mut kids = [Node::EMPTY; WIDTH];
+        kids[..first.len()].copy_from_slice(first);
+        let mut len = first.len();
+        while len < WIDTH {
+            let open = (0..len).filter(|&k| !kids[k].is_leaf()).max_by(|&a, &b| {
                 half_area_f64((kids[a].min, kids[a].max)).total_cmp(&half_area_f64((kids[b].min, kids[b].max)))
             });
             let Some(k) = open else { break };
             let [l, r] = self.pairs[kids[k].a as usize];
             kids[k] = l;
-            kids.push(r);
+            kids[len] = r;
+            len += 1;
         }
         let idx = self.nodes.len();
         self.nodes.push(Node8::EMPTY);
         let mut out = Node8::EMPTY;
-        for (k, c) in kids.iter().enumerate() {
+        for (k, c) in kids[..len].iter().enumerate() {
             let (child, n) = if c.is_leaf() {
                 self.leaf(c)
             } else {
@@ -2193,10 +2208,32 @@ fn blocks(n: u32) -> f32 {
     n.div_ceil(4) as f32
 }
 
+#[cfg(any(test, not(target_arch = "x86_64")))]
 #[inline(always)]
 fn bin_of(f: f32) -> usize {
     // `as` saturates (NaN -> 0), so this is always a valid bin.
     (f as usize).min(BINS - 1)
+}
+
+/// [`bin_of`] of the three axes at once: the same bins (NaN and negatives to 0, at most
+/// `BINS - 1`), clamped as floats and truncated in one instruction where SSE2 has it.
+#[inline(always)]
+fn bins3(f: Vec3A) -> [usize; 3] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86_64. `_mm_max_ps(x, 0)` gives 0 where x is NaN (the
+        // second operand), so the lanes truncated are finite and in [0, BINS - 1].
+        let i: [i32; 4] = unsafe {
+            let v = _mm_min_ps(_mm_max_ps(__m128::from(f), _mm_setzero_ps()), _mm_set1_ps((BINS - 1) as f32));
+            std::mem::transmute(_mm_cvttps_epi32(v))
+        };
+        [i[0] as usize, i[1] as usize, i[2] as usize]
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        f.to_array().map(bin_of)
+    }
 }
 
 /// Chooses and performs a split, or returns `None` for a leaf.
@@ -2223,15 +2260,17 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
     for r in refs.iter() {
         let (lo, hi) = (r.lo(), r.hi());
         let f = ((lo + hi) - cmin) * scale;
-        for (axis, fa) in f.to_array().into_iter().enumerate() {
-            let b = bin_of(fa);
+        for (axis, b) in bins3(f).into_iter().enumerate() {
             bins[axis][b].grow(lo, hi);
             counts[axis][b] += 1;
         }
     }
 
     // Sweep: cost of "left = bins[..i]" is A_L * B_L + A_R * B_R, B the 4-triangle blocks (the
-    // node-area and traversal terms are added for the leaf decision below).
+    // node-area and traversal terms are added for the leaf decision below). Only the non-empty
+    // bins are visited: a split just after an empty bin has the same two sides, so the same
+    // cost, as the split just before it, and the first of equal costs wins either way (the
+    // choice is that of the sweep over every bin). Small nodes, most of the tree, have few.
     let s = ctx.area_scale;
     let scale_arr = scale.to_array();
     let mut best = (f32::INFINITY, 0usize, 0usize);
@@ -2239,25 +2278,34 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
         if scale_arr[axis] == 0.0 {
             continue;
         }
+        let mut idx = [0u8; BINS];
+        let mut m = 0;
+        for (i, &c) in counts[axis].iter().enumerate() {
+            idx[m] = i as u8;
+            m += (c != 0) as usize;
+        }
+        if m < 2 {
+            continue;
+        }
+        // right_area[t] / right_count[t]: the bins idx[t..m].
         let mut right_area = [0.0f32; BINS];
         let mut right_count = [0u32; BINS];
         let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
-        for i in (1..BINS).rev() {
-            acc = acc.union(&bins[axis][i]);
-            cnt += counts[axis][i];
-            right_area[i] = acc.half_area(s);
-            right_count[i] = cnt;
+        for t in (1..m).rev() {
+            let b = idx[t] as usize;
+            acc = acc.union(&bins[axis][b]);
+            cnt += counts[axis][b];
+            right_area[t] = acc.half_area(s);
+            right_count[t] = cnt;
         }
         let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
-        for i in 1..BINS {
-            acc = acc.union(&bins[axis][i - 1]);
-            cnt += counts[axis][i - 1];
-            if cnt == 0 || right_count[i] == 0 {
-                continue;
-            }
-            let cost = acc.half_area(s) * blocks(cnt) + right_area[i] * blocks(right_count[i]);
+        for t in 0..m - 1 {
+            let b = idx[t] as usize;
+            acc = acc.union(&bins[axis][b]);
+            cnt += counts[axis][b];
+            let cost = acc.half_area(s) * blocks(cnt) + right_area[t + 1] * blocks(right_count[t + 1]);
             if cost < best.0 {
-                best = (cost, axis, i);
+                best = (cost, axis, b + 1);
             }
         }
     }
@@ -2276,7 +2324,7 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
     let (mut lcb, mut rcb) = (Aabb::EMPTY, Aabb::EMPTY);
     while i < j {
         let c = refs[i].centroid2();
-        if bin_of(((c - cmin) * scale).to_array()[axis]) < split {
+        if bins3((c - cmin) * scale)[axis] < split {
             lcb.grow_point(c);
             i += 1;
         } else {
@@ -2618,6 +2666,19 @@ mod tests {
         bvh.validate().unwrap();
         assert!(refs_stored(&bvh) > bvh.triangle_count() + 100, "the slivers were not pre-split");
         assert!(assert_matches_brute(&bvh, &tris, &mut rng, 30_000) > 3000);
+    }
+
+    #[test]
+    fn bins3_matches_the_scalar_bin_of_nan_infinities_negatives_and_edges() {
+        let special = [f32::NAN, -f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -0.0, 0.0, -1e-30, 1e-45];
+        let edges = [14.999999, 15.0, 15.000001, 16.0, 1e30, 0.999_999_9, 1.0, 7.5];
+        let mut rng = Rng(7);
+        let mut vals: Vec<f32> = special.iter().chain(&edges).copied().collect();
+        vals.extend((0..2000).map(|_| (rng.next_u64() as u32 >> 8) as f32 / (1 << 24) as f32 * 40.0 - 10.0));
+        for (i, &x) in vals.iter().enumerate() {
+            let (y, z) = (vals[(i * 7 + 3) % vals.len()], vals[(i * 13 + 5) % vals.len()]);
+            assert_eq!(bins3(Vec3A::new(x, y, z)), [bin_of(x), bin_of(y), bin_of(z)], "{x} {y} {z}");
+        }
     }
 
     #[test]
