@@ -41,13 +41,16 @@ use super::presplit;
 use super::triangle::{self, Axis, Hit, RaySpace, TriVerts};
 use super::wide::{watertight4, Candidates, IaBundle, Node8, TravRay, Tri4, WIDTH};
 use super::{Ray, RayPacket, TriHit};
-use glam::{Vec3, Vec3A, Vec4};
+use glam::{BVec3A, Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
 /// SAH bins per axis. Wald 2007 found 16 close to a full sweep; on the
 /// 1M-triangle sphere test 32 bins lowered the SAH cost by only 0.25%
 /// (47.34 -> 47.22), not worth the extra sweep work per node.
 const BINS: usize = 16;
+const _: () = assert!(BINS.is_power_of_two());
+/// From this many references a node is binned into two sets of bins, alternately (`split_node`).
+const DUAL_BINS_MIN: usize = 64;
 /// Largest leaf. The SAH may stop splitting at or below this size; above it
 /// splitting is forced. On tessellated meshes the SAH rarely wants more than
 /// 4 (a cap of 4 gave the same cost on the 1M sphere); 8 leaves room for
@@ -2257,12 +2260,40 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
     let cmin = cb.min;
     let mut bins = [[Aabb::EMPTY; BINS]; 3];
     let mut counts = [[0u32; BINS]; 3];
-    for r in refs.iter() {
+    #[inline(always)]
+    fn bin(r: &PrimRef, cmin: Vec3A, scale: Vec3A, bins: &mut [[Aabb; BINS]; 3], counts: &mut [[u32; BINS]; 3]) {
         let (lo, hi) = (r.lo(), r.hi());
         let f = ((lo + hi) - cmin) * scale;
         for (axis, b) in bins3(f).into_iter().enumerate() {
+            // `bins3` is below BINS already: the mask only spares the bounds check.
+            let b = b & (BINS - 1);
             bins[axis][b].grow(lo, hi);
             counts[axis][b] += 1;
+        }
+    }
+    if n >= DUAL_BINS_MIN {
+        // Two sets of bins, alternate references: consecutive references often fall in the same
+        // bins, and each would wait for the previous one's box to be stored and loaded again.
+        // Minima, maxima and sums are exact, so the merged bins are those of one set.
+        let mut bins2 = [[Aabb::EMPTY; BINS]; 3];
+        let mut counts2 = [[0u32; BINS]; 3];
+        let (pairs, rest) = refs.as_chunks::<2>();
+        for [r0, r1] in pairs {
+            bin(r0, cmin, scale, &mut bins, &mut counts);
+            bin(r1, cmin, scale, &mut bins2, &mut counts2);
+        }
+        for r in rest {
+            bin(r, cmin, scale, &mut bins, &mut counts);
+        }
+        for axis in 0..3 {
+            for b in 0..BINS {
+                bins[axis][b] = bins[axis][b].union(&bins2[axis][b]);
+                counts[axis][b] += counts2[axis][b];
+            }
+        }
+    } else {
+        for r in refs.iter() {
+            bin(r, cmin, scale, &mut bins, &mut counts);
         }
     }
 
@@ -2320,11 +2351,26 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
 
     // Partition with exactly the binning arithmetic, tracking the children's
     // centroid boxes on the way; their boxes come from the bins.
-    let (mut i, mut j) = (0usize, n);
+    let left = |c: Vec3A| bins3((c - cmin) * scale)[axis] < split;
+    let (i, lcb, rcb) = if (32..=PAR_MIN).contains(&n) {
+        partition_stable(refs, counts[axis][..split].iter().sum::<u32>() as usize, left)
+    } else {
+        partition_swap(refs, left)
+    };
+    debug_assert_eq!(i as u32, counts[axis][..split].iter().sum::<u32>());
+    let lb = bins[axis][..split].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
+    let rb = bins[axis][split..].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
+    Some(Split { mid: i, bounds: [lb, rb], cbounds: [lcb, rcb] })
+}
+
+/// In-place partition by `left` (of a reference's doubled centroid) with the sides' centroid
+/// boxes: returns the left count and the two boxes.
+fn partition_swap(refs: &mut [PrimRef], left: impl Fn(Vec3A) -> bool) -> (usize, Aabb, Aabb) {
+    let (mut i, mut j) = (0usize, refs.len());
     let (mut lcb, mut rcb) = (Aabb::EMPTY, Aabb::EMPTY);
     while i < j {
         let c = refs[i].centroid2();
-        if bins3((c - cmin) * scale)[axis] < split {
+        if left(c) {
             lcb.grow_point(c);
             i += 1;
         } else {
@@ -2333,10 +2379,38 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
             refs.swap(i, j);
         }
     }
-    debug_assert_eq!(i as u32, counts[axis][..split].iter().sum::<u32>());
-    let lb = bins[axis][..split].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
-    let rb = bins[axis][split..].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
-    Some(Split { mid: i, bounds: [lb, rb], cbounds: [lcb, rcb] })
+    (i, lcb, rcb)
+}
+
+/// [`partition_swap`]'s sides (`n_left` known from the bins), order kept within each side, by
+/// way of a per-thread buffer and without a branch per reference (the side of each is
+/// unpredictable: most of a swap partition's time went to mispredictions).
+fn partition_stable(refs: &mut [PrimRef], n_left: usize, left: impl Fn(Vec3A) -> bool) -> (usize, Aabb, Aabb) {
+    thread_local! {
+        static SCRATCH: std::cell::RefCell<Vec<PrimRef>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    SCRATCH.with_borrow_mut(|tmp| {
+        tmp.clear();
+        tmp.extend_from_slice(refs);
+        let (mut li, mut ri) = (0usize, n_left);
+        let (mut lmin, mut lmax) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut rmin, mut rmax) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        for r in tmp.iter() {
+            let c = r.centroid2();
+            let is_l = left(c);
+            let k = BVec3A::splat(is_l);
+            lmin = lmin.min(Vec3A::select(k, c, Vec3A::INFINITY));
+            lmax = lmax.max(Vec3A::select(k, c, Vec3A::NEG_INFINITY));
+            rmin = rmin.min(Vec3A::select(k, Vec3A::INFINITY, c));
+            rmax = rmax.max(Vec3A::select(k, Vec3A::NEG_INFINITY, c));
+            let dst = if is_l { li } else { ri };
+            refs[dst.min(refs.len() - 1)] = *r;
+            li += is_l as usize;
+            ri += !is_l as usize;
+        }
+        debug_assert_eq!((li, ri), (n_left, refs.len()));
+        (n_left, Aabb { min: lmin, max: lmax }, Aabb { min: rmin, max: rmax })
+    })
 }
 
 fn scan(refs: &[PrimRef]) -> (Aabb, Aabb) {
