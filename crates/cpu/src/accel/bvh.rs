@@ -307,6 +307,47 @@ impl RayLanes {
         t_max: [f32::NEG_INFINITY; PACKET],
     };
 
+    /// The lanes of `mask` whose `t_max` is not below `t` (all of them where `t` is NaN), and
+    /// the greatest `t_max` among them (-inf for none).
+    #[inline(always)]
+    fn reaching<const AVX2: bool>(&self, mask: u32, t: f32) -> (u32, f32) {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            use std::arch::x86_64::*;
+            // SAFETY: AVX2 = true only inside the `_avx2` traversals; `RayLanes` is 32-byte
+            // aligned and each row 128 bytes.
+            return unsafe {
+                let tv = _mm256_set1_ps(t);
+                let bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+                let mut m = 0u32;
+                let mut hi = _mm256_set1_ps(f32::NEG_INFINITY);
+                for h in 0..PACKET / 8 {
+                    let tm = _mm256_load_ps(self.t_max.as_ptr().add(8 * h));
+                    let sel =
+                        _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32((mask >> (8 * h)) as i32), bit), bit);
+                    let keep = _mm256_and_ps(_mm256_cmp_ps::<_CMP_NLT_UQ>(tm, tv), _mm256_castsi256_ps(sel));
+                    m |= (_mm256_movemask_ps(keep) as u32) << (8 * h);
+                    hi = _mm256_max_ps(hi, _mm256_blendv_ps(_mm256_set1_ps(f32::NEG_INFINITY), tm, keep));
+                }
+                let q = _mm_max_ps(_mm256_castps256_ps128(hi), _mm256_extractf128_ps::<1>(hi));
+                let q = _mm_max_ps(q, _mm_movehl_ps(q, q));
+                let q = _mm_max_ss(q, _mm_shuffle_ps::<0b01>(q, q));
+                (m, _mm_cvtss_f32(q))
+            };
+        }
+        let (mut out, mut hi) = (0, f32::NEG_INFINITY);
+        let mut m = mask;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            if !(self.t_max[i] < t) {
+                out |= 1 << i;
+                hi = hi.max(self.t_max[i]);
+            }
+        }
+        (out, hi)
+    }
+
     /// The least `t_min` and greatest `t_max` of the lanes in `mask`.
     #[inline(always)]
     fn t_bounds(&self, mask: u32) -> (f32, f32) {
@@ -1000,6 +1041,7 @@ impl Bvh {
         p: &Packet,
         node: &Node8,
         rays: u32,
+        t_max_hi: f32,
     ) -> ([u32; WIDTH], [f32; WIDTH]) {
         let mut child_rays = [0u32; WIDTH];
         let min = if NEAR { IA_MIN_RAYS } else { IA_MIN_RAYS_ANY };
@@ -1007,12 +1049,12 @@ impl Bvh {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
             let (mut hit, t_near) = if AVX2 {
-                unsafe { ia.test8_avx2::<NEAR>(node, p.t_min_lo, p.t_max_hi) }
+                unsafe { ia.test8_avx2::<NEAR>(node, p.t_min_lo, t_max_hi) }
             } else {
-                ia.test8::<NEAR>(node, p.t_min_lo, p.t_max_hi)
+                ia.test8::<NEAR>(node, p.t_min_lo, t_max_hi)
             };
             #[cfg(not(target_arch = "x86_64"))]
-            let (mut hit, t_near) = ia.test8::<NEAR>(node, p.t_min_lo, p.t_max_hi);
+            let (mut hit, t_near) = ia.test8::<NEAR>(node, p.t_min_lo, t_max_hi);
             while hit != 0 {
                 let k = hit.trailing_zeros() as usize;
                 hit &= hit - 1;
@@ -1442,10 +1484,17 @@ impl Bvh {
         let mut sp = 0usize;
         let mut cur = (Entry::new(0, 0, 0.0), p.valid);
         loop {
-            let (e, rays) = cur;
-            if e.n() == 0 {
+            let (e, pushed) = cur;
+            // The rays that found a hit nearer than the entry's distance (a lower bound of each
+            // one's own entry distance) since the push would miss it in their own test. Only a
+            // ray with a hit has a `t_max` lower than at the push.
+            // The bundle's test then takes the greatest `t_max` of the rays left.
+            let (rays, t_hi) =
+                if pushed & best.found != 0 { p.lanes.reaching::<AVX2>(pushed, e.t) } else { (pushed, p.t_max_hi) };
+            if rays == 0 {
+            } else if e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
-                let (child_rays, t_near) = self.children::<GUARD, AVX2, true>(p, node, rays);
+                let (child_rays, t_near) = self.children::<GUARD, AVX2, true>(p, node, rays, t_hi);
                 let base = sp;
                 for k in 0..WIDTH {
                     if child_rays[k] == 0 {
@@ -1573,7 +1622,7 @@ impl Bvh {
             let (e, rays) = (cur.0, cur.1 & !done);
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
-                let (child_rays, _) = self.children::<GUARD, AVX2, false>(p, node, rays);
+                let (child_rays, _) = self.children::<GUARD, AVX2, false>(p, node, rays, p.t_max_hi);
                 for k in (0..WIDTH).rev() {
                     if child_rays[k] != 0 {
                         stack[sp].write((Entry::new(node.child[k], node.count[k], 0.0), child_rays[k]));
