@@ -1,18 +1,18 @@
 //! The `illum` binary as a user meets it: bad input gives a clear error naming file, line and
 //! key with a non-zero exit code and no panic; good input renders.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
+
+mod common;
+use common::TempDir;
 
 fn illum(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_illum")).args(args).current_dir(dir).output().expect("run illum")
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("illum-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> TempDir {
+    TempDir::new(&format!("cli-{name}"))
 }
 
 const BASE: &str = r#"[render]

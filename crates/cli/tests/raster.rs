@@ -3,18 +3,18 @@
 //! (the test then prints SKIP). Needs the default `gpu` feature.
 #![cfg(feature = "gpu")]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
+
+mod common;
+use common::TempDir;
 
 fn illum(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_illum")).args(args).current_dir(dir).output().expect("run illum")
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("illum-cli-raster-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> TempDir {
+    TempDir::new(&format!("cli-raster-{name}"))
 }
 
 const SCENE: &str = r#"[render]

@@ -1,8 +1,11 @@
 //! The study tools as a user runs them: `fit`, `compare`, `lobe`, `sheet`, `render --set` and
 //! `render model.gltf`, through the `illum` binary.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
+
+mod common;
+use common::TempDir;
 
 use illum_core::glam::Vec3;
 use illum_core::image::{self, Image};
@@ -12,11 +15,8 @@ fn illum(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_illum")).args(args).current_dir(dir).output().expect("run illum")
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("illum-tools-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> TempDir {
+    TempDir::new(&format!("tools-{name}"))
 }
 
 fn stderr(o: &Output) -> String {

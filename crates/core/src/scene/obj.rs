@@ -260,6 +260,7 @@ mod tests {
             let err = load(&f, &opts, &mut Vec::new(), &mut Vec::new()).unwrap_err();
             assert!(err.contains(want), "{text:?}: {err}");
         }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
