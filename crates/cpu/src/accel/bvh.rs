@@ -2326,10 +2326,11 @@ fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &
         // Minima, maxima and sums are exact, so the merged bins are those of one set.
         let mut bins2 = [[Aabb::EMPTY; BINS]; 3];
         let mut counts2 = [[0u32; BINS]; 3];
-        let (pairs, rest) = refs.as_chunks::<2>();
-        for [r0, r1] in pairs {
-            bin(r0, cmin, scale, &mut bins, &mut counts);
-            bin(r1, cmin, scale, &mut bins2, &mut counts2);
+        let pairs = refs.chunks_exact(2);
+        let rest = pairs.remainder();
+        for pair in pairs {
+            bin(&pair[0], cmin, scale, &mut bins, &mut counts);
+            bin(&pair[1], cmin, scale, &mut bins2, &mut counts2);
         }
         for r in rest {
             bin(r, cmin, scale, &mut bins, &mut counts);
