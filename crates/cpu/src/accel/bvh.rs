@@ -627,7 +627,7 @@ impl Bvh {
         let root = flatten(root, sub, &mut build_pairs);
 
         // The blocks' count is at most the leaves' ceil(n / 4) (less where a leaf held pieces of one
-        // triangle); each wide node takes at least one binary node.
+        // triangle); the nodes' capacity is a guess (a wide node opens up to seven binary ones).
         let leaf_blocks = |n: &Node| if n.is_leaf() { n.n.div_ceil(4) as usize } else { 0 };
         let max_blocks = leaf_blocks(&root) + build_pairs[1..].iter().flatten().map(leaf_blocks).sum::<usize>();
         let mut c = Collapse {
@@ -1491,8 +1491,7 @@ impl Bvh {
             // The bundle's test then takes the greatest `t_max` of the rays left.
             let (rays, t_hi) =
                 if pushed & best.found != 0 { p.lanes.reaching::<AVX2>(pushed, e.t) } else { (pushed, p.t_max_hi) };
-            if rays == 0 {
-            } else if e.n() == 0 {
+            if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
                 let (child_rays, t_near) = self.children::<GUARD, AVX2, true>(p, node, rays, t_hi);
                 let base = sp;
@@ -1511,7 +1510,7 @@ impl Bvh {
                     stack[j].write(entry);
                     sp += 1;
                 }
-            } else {
+            } else if rays != 0 {
                 // The rays not better tested by lanes, one by one.
                 let mut m = if lane_leaf_pays(rays, e.n()) { self.leaf_lanes::<AVX2>(e, p, rays, best) } else { rays };
                 while m != 0 {
