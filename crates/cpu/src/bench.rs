@@ -223,12 +223,13 @@ fn primary_packets(world: &World, rays: &[BenchRay]) -> usize {
 }
 
 /// The occluded rays of `rays` cast in their packets (runs of one `packet` id, at most
-/// [`crate::accel::PACKET`] rays) with [`World::occluded_packet`], compiled as the trace
+/// [`crate::accel::PACKET`] rays) with [`World::occluded_lanes`] (`coherent`: shadow rays,
+/// [`World::occluded_lanes_coherent`], as the trace engine casts them), compiled as the trace
 /// engine compiles its shadow and occlusion rays (inside its AVX2 block shading where the CPU
 /// has AVX2).
-fn occluded_packets(world: &World, rays: &[BenchRay]) -> usize {
+fn occluded_packets(world: &World, rays: &[BenchRay], coherent: bool) -> usize {
     #[inline(always)]
-    fn cast(world: &World, rays: &[BenchRay]) -> usize {
+    fn cast(world: &World, rays: &[BenchRay], coherent: bool) -> usize {
         let mut hits = 0;
         for run in rays.chunk_by(|a, b| a.packet == b.packet) {
             for p in run.chunks(crate::accel::PACKET) {
@@ -237,7 +238,13 @@ fn occluded_packets(world: &World, rays: &[BenchRay]) -> usize {
                     packet.set(i, r.origin, r.dir, 0.0, r.t_max);
                 }
                 packet.len = p.len();
-                hits += world.occluded_lanes(&packet, u32::MAX >> (32 - p.len())).count_ones() as usize;
+                let all = u32::MAX >> (32 - p.len());
+                let hit = if coherent {
+                    world.occluded_lanes_coherent(&packet, all)
+                } else {
+                    world.occluded_lanes(&packet, all)
+                };
+                hits += hit.count_ones() as usize;
             }
         }
         hits
@@ -247,13 +254,13 @@ fn occluded_packets(world: &World, rays: &[BenchRay]) -> usize {
         /// # Safety
         /// The CPU must support AVX2.
         #[target_feature(enable = "avx2")]
-        unsafe fn avx2(world: &World, rays: &[BenchRay]) -> usize {
-            cast(world, rays)
+        unsafe fn avx2(world: &World, rays: &[BenchRay], coherent: bool) -> usize {
+            cast(world, rays, coherent)
         }
         // SAFETY: the CPU supports AVX2.
-        return unsafe { avx2(world, rays) };
+        return unsafe { avx2(world, rays, coherent) };
     }
-    cast(world, rays)
+    cast(world, rays, coherent)
 }
 
 /// The scene's finite surfaces as triangles (quads split in two), for the triangle-only baseline.
@@ -339,8 +346,8 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             v
         };
         let (shadow_chunks, ao_chunks) = (chunks(&shadow), chunks(&ao));
-        let any_packets = |rays: &[BenchRay], chunks: &[std::ops::Range<usize>]| {
-            chunks.par_iter().map(|c| occluded_packets(&world, &rays[c.clone()])).sum::<usize>()
+        let any_packets = |rays: &[BenchRay], chunks: &[std::ops::Range<usize>], coherent: bool| {
+            chunks.par_iter().map(|c| occluded_packets(&world, &rays[c.clone()], coherent)).sum::<usize>()
         };
         let primary_single_mrays = mrays(primary.len(), time(runs, || closest(&primary)));
         let shadow_single_mrays = mrays(shadow.len(), time(runs, || any(&shadow)));
@@ -348,8 +355,8 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
         let illum = Throughput {
             build_s,
             primary_mrays: mrays(primary.len(), time(runs, || closest_packets(&primary))),
-            shadow_mrays: mrays(shadow.len(), time(runs, || any_packets(&shadow, &shadow_chunks))),
-            ao_mrays: mrays(ao.len(), time(runs, || any_packets(&ao, &ao_chunks))),
+            shadow_mrays: mrays(shadow.len(), time(runs, || any_packets(&shadow, &shadow_chunks, true))),
+            ao_mrays: mrays(ao.len(), time(runs, || any_packets(&ao, &ao_chunks, false))),
         };
 
         let split = opts.split.then(|| {

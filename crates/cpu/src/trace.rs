@@ -419,7 +419,7 @@ impl<'a> Tracer<'a> {
                         let hit = self.world.occluded(packet.origin(i), packet.dir(i), 0.0, packet.t_max[i]);
                         u32::from(hit) << i
                     }
-                    _ => self.world.occluded_lanes(&packet, cast),
+                    _ => self.world.occluded_lanes_coherent(&packet, cast),
                 }
             } else {
                 0

@@ -342,6 +342,18 @@ impl World {
     /// lanes' bits are 0.
     #[inline(always)]
     pub fn occluded_lanes(&self, rays: &RayPacket, active: u32) -> u32 {
+        self.occluded_lanes_with::<false>(rays, active)
+    }
+
+    /// [`World::occluded_lanes`] for rays that converge (shadow rays of a block towards one
+    /// light, [`Bvh::occluded_packet_coherent`]): the same answers.
+    #[inline(always)]
+    pub fn occluded_lanes_coherent(&self, rays: &RayPacket, active: u32) -> u32 {
+        self.occluded_lanes_with::<true>(rays, active)
+    }
+
+    #[inline(always)]
+    fn occluded_lanes_with<const COHERENT: bool>(&self, rays: &RayPacket, active: u32) -> u32 {
         let mut blocked = 0u32;
         if !(self.spheres.is_empty() && self.planes.is_empty()) {
             let mut m = active;
@@ -361,7 +373,12 @@ impl World {
         if blocked == active {
             return blocked;
         }
-        blocked | self.bvh.occluded_packet(rays, active & !blocked)
+        blocked
+            | if COHERENT {
+                self.bvh.occluded_packet_coherent(rays, active & !blocked)
+            } else {
+                self.bvh.occluded_packet(rays, active & !blocked)
+            }
     }
 
     /// The closest analytic shape (sphere, quad, plane) on the ray: its t (or `t_max`) and hit.

@@ -782,12 +782,31 @@ impl Bvh {
     /// tests, so that it finds a hit exactly when it would alone (any hit in the interval:
     /// the order of visits cannot change the answer).
     pub fn occluded_packet(&self, rays: &RayPacket, active: u32) -> u32 {
-        self.occluded_packet_isa(self.isa, rays, active)
+        self.occluded_packet_isa(self.isa, rays, active, false)
     }
 
-    /// [`Bvh::occluded_packet`] on the instruction set `isa`.
+    /// [`Bvh::occluded_packet`] for rays that converge (shadow rays of a pixel block towards
+    /// one light; Embree's "coherent" context): the same answers, bit for bit, but a leaf that
+    /// many of the rays reach is tested triangle by triangle against their lanes, as closest-hit
+    /// camera packets test theirs ([`Bvh::leaf_lanes`]). Rays that spread (ambient occlusion)
+    /// reach leaves a few at a time, where that costs more than it saves (measured: Sponza's
+    /// shadow rays +6–8 %, its AO rays −3 %).
+    pub fn occluded_packet_coherent(&self, rays: &RayPacket, active: u32) -> u32 {
+        self.occluded_packet_isa(self.isa, rays, active, true)
+    }
+
+    /// [`Bvh::occluded_packet`] (or `_coherent`) on the instruction set `isa`.
     #[doc(hidden)]
-    pub fn occluded_packet_isa(&self, isa: Isa, rays: &RayPacket, active: u32) -> u32 {
+    pub fn occluded_packet_isa(&self, isa: Isa, rays: &RayPacket, active: u32, coherent: bool) -> u32 {
+        if coherent {
+            self.occluded_packet_with::<true>(isa, rays, active)
+        } else {
+            self.occluded_packet_with::<false>(isa, rays, active)
+        }
+    }
+
+    #[inline(always)]
+    fn occluded_packet_with<const COHERENT: bool>(&self, isa: Isa, rays: &RayPacket, active: u32) -> u32 {
         if self.tri_count == 0 {
             return 0;
         }
@@ -801,7 +820,7 @@ impl Bvh {
                 return 0;
             }
             if p.ia.is_some() {
-                return self.occ_dispatch(isa, guard, p);
+                return self.occ_dispatch::<COHERENT>(isa, guard, p);
             }
             // Rays of mixed direction signs: each group that shares signs goes down the tree as one
             // packet with its bundle bound (ambient-occlusion rays of one point fall into the
@@ -816,14 +835,14 @@ impl Bvh {
                 }
                 p.valid = group;
                 p.set_bundle(sign as u32);
-                hit |= self.occ_dispatch(isa, guard, p);
+                hit |= self.occ_dispatch::<COHERENT>(isa, guard, p);
             }
             if rest != 0 {
                 p.valid = rest;
                 p.ia = None;
                 let (lo, hi) = p.lanes.t_bounds(rest);
                 (p.t_min_lo, p.t_max_hi) = (lo, hi);
-                hit |= self.occ_dispatch(isa, guard, p);
+                hit |= self.occ_dispatch::<COHERENT>(isa, guard, p);
             }
             hit & all
         })
@@ -1094,15 +1113,19 @@ impl Bvh {
 
     /// [`Bvh::occluded_packet_isa`]'s traversal on the instruction set `isa`.
     #[inline(always)]
-    fn occ_dispatch(&self, isa: Isa, guard: bool, p: &Packet) -> u32 {
+    fn occ_dispatch<const COHERENT: bool>(&self, isa: Isa, guard: bool, p: &Packet) -> u32 {
         match (isa, guard) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
-            (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe { self.occ_packet_avx2::<false>(p) },
+            (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe {
+                self.occ_packet_avx2::<false, COHERENT>(p)
+            },
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe { self.occ_packet_avx2::<true>(p) },
-            (_, false) => self.occ_packet_baseline::<false>(p),
-            (_, true) => self.occ_packet_baseline::<true>(p),
+            (Isa::Avx2, true) if std::is_x86_feature_detected!("avx2") => unsafe {
+                self.occ_packet_avx2::<true, COHERENT>(p)
+            },
+            (_, false) => self.occ_packet_baseline::<false, COHERENT>(p),
+            (_, true) => self.occ_packet_baseline::<true, COHERENT>(p),
         }
     }
 
@@ -1590,6 +1613,64 @@ impl Bvh {
         rest
     }
 
+    /// [`Bvh::leaf_lanes`] for a coherent any-hit packet ([`Bvh::occluded_packet_coherent`]):
+    /// the rays `rays` that share axes, where that pays, are tested triangle by triangle in lanes, each lane exactly what
+    /// [`Bvh::take`] (`ANY`) computes for its ray (a fast lane hits where `t < t_max`; a lane
+    /// that needs the scalar fallback gets it). Returns the rays that hit and the rays left to
+    /// test one by one.
+    #[inline(always)]
+    fn leaf_lanes_any<const AVX2: bool>(&self, e: Entry, p: &Packet, rays: u32) -> (u32, u32) {
+        let Packet { space, lanes, rs, .. } = p;
+        // The lane test lowers a lane's `t_max` to its hit; an any-hit ray stops there, so a copy
+        // takes it (the packet's lanes stay as set up).
+        let mut t_max = lanes.t_max;
+        let (first, n) = (e.a() as usize, e.n() as usize);
+        let (mut rest, mut hit) = (rays, 0u32);
+        for (c, &group) in space.by_axes.iter().enumerate() {
+            let g = rays & group;
+            if g == 0 || !lane_leaf_pays(g, n as u32) {
+                continue;
+            }
+            rest &= !g;
+            let k = axes_of(c);
+            // No lane has a hit: each fast hit is taken where t < t_max, as `take` does.
+            let mut best = BestLanes::NONE;
+            for s in 0..n {
+                let open = g & !hit;
+                if open == 0 {
+                    break;
+                }
+                let blk = &self.blocks[first + s / 4];
+                let l = s % 4;
+                let vert = |j: usize| [blk.v[j][k[0]][l], blk.v[j][k[1]][l], blk.v[j][k[2]][l]];
+                let tri: [[f32; 3]; 3] = [vert(0), vert(1), vert(2)];
+                let prim = blk.prim[l];
+                best.found = 0;
+                #[cfg(target_arch = "x86_64")]
+                let slow = if AVX2 {
+                    // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
+                    unsafe { lanes_tri_avx2(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best) }
+                } else {
+                    lanes_tri(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best)
+                };
+                #[cfg(not(target_arch = "x86_64"))]
+                let slow = lanes_tri(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best);
+                hit |= best.found & open;
+                let mut m = slow & open & !hit;
+                while m != 0 {
+                    let i = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    // SAFETY: every ray in `valid` (and `rays`) has its `rs` written.
+                    let rs = unsafe { rs[i].assume_init_ref() };
+                    if triangle::intersect(rs, &blk.lane(l), lanes.t_min[i], t_max[i]).is_some() {
+                        hit |= 1 << i;
+                    }
+                }
+            }
+        }
+        (hit, rest)
+    }
+
     /// The any-hit packet traversal compiled for AVX2.
     ///
     /// # Safety
@@ -1597,13 +1678,13 @@ impl Bvh {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline(never)]
-    unsafe fn occ_packet_avx2<const GUARD: bool>(&self, p: &Packet) -> u32 {
-        self.traverse_occ::<GUARD, true>(p)
+    unsafe fn occ_packet_avx2<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
+        self.traverse_occ::<GUARD, true, COHERENT>(p)
     }
 
     #[inline(never)]
-    fn occ_packet_baseline<const GUARD: bool>(&self, p: &Packet) -> u32 {
-        self.traverse_occ::<GUARD, false>(p)
+    fn occ_packet_baseline<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
+        self.traverse_occ::<GUARD, false, COHERENT>(p)
     }
 
     /// Any-hit traversal of a packet: one walk of the tree, each visit carrying the set of
@@ -1612,7 +1693,7 @@ impl Bvh {
     /// child the bundle hits is tested against the rays' lanes together; otherwise each ray
     /// tests the node alone. Returns the mask of occluded rays.
     #[inline(always)]
-    fn traverse_occ<const GUARD: bool, const AVX2: bool>(&self, p: &Packet) -> u32 {
+    fn traverse_occ<const GUARD: bool, const AVX2: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
         let mut stack = [MaybeUninit::<(Entry, u32)>::uninit(); STACK8];
         let mut sp = 0usize;
         let mut done = 0u32;
@@ -1630,6 +1711,11 @@ impl Bvh {
                 }
             } else if rays != 0 {
                 let mut m = rays;
+                if COHERENT && lane_leaf_pays(rays, e.n()) {
+                    let (hit, rest) = self.leaf_lanes_any::<AVX2>(e, p, rays);
+                    done |= hit;
+                    m = rest & !hit;
+                }
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
@@ -2622,12 +2708,19 @@ mod tests {
             // All lanes, and every other lane (the `active` mask).
             for active in [u32::MAX, 0x5555] {
                 set_up_agrees(bvh, isa, &packet, active);
-                let out = bvh.occluded_packet_isa(isa, &packet, active);
-                for i in 0..len {
-                    let want = active >> i & 1 != 0 && bvh.occluded_isa(Isa::Baseline, &rays[i], lo[i], hi[i]);
-                    assert_eq!(out >> i & 1 != 0, want, "{isa:?} any-hit packet lane {i}/{len}: {:?}", rays[i]);
+                for coherent in [false, true] {
+                    let out = bvh.occluded_packet_isa(isa, &packet, active, coherent);
+                    for i in 0..len {
+                        let want = active >> i & 1 != 0 && bvh.occluded_isa(Isa::Baseline, &rays[i], lo[i], hi[i]);
+                        assert_eq!(
+                            out >> i & 1 != 0,
+                            want,
+                            "{isa:?} any-hit packet (coherent: {coherent}) lane {i}/{len}: {:?}",
+                            rays[i]
+                        );
+                    }
+                    assert_eq!(out.checked_shr(len as u32).unwrap_or(0), 0, "{isa:?}: lanes past the packet");
                 }
-                assert_eq!(out.checked_shr(len as u32).unwrap_or(0), 0, "{isa:?}: lanes past the packet");
             }
         }
     }
