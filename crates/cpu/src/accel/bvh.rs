@@ -1561,8 +1561,7 @@ impl Bvh {
     /// [`Tri4::candidates`] of its ray and keeps the least `(t, prim)` as [`Bvh::take`] does
     /// (the best hit does not depend on the order in which a ray meets the candidates); lanes
     /// that need the scalar test's fallback get it. Returns the rays left to test one by one.
-    /// (Any-hit packets gain nothing from it: their rays stop at their first hit, which the
-    /// ray-by-ray test of a leaf's eight triangles at once finds sooner; measured.)
+    /// (Coherent any-hit packets have their own form, [`Bvh::leaf_lanes_any`].)
     #[inline(always)]
     fn leaf_lanes<const AVX2: bool>(&self, e: Entry, p: &mut Packet, rays: u32, best: &mut BestLanes) -> u32 {
         let Packet { space, lanes, rs, .. } = p;
@@ -1576,21 +1575,10 @@ impl Bvh {
             rest &= !g;
             let k = axes_of(c);
             for s in 0..n {
-                let blk = &self.blocks[first + s / 4];
-                let l = s % 4;
-                // Vertex j along the sheared space's axes.
-                let vert = |j: usize| [blk.v[j][k[0]][l], blk.v[j][k[1]][l], blk.v[j][k[2]][l]];
-                let tri: [[f32; 3]; 3] = [vert(0), vert(1), vert(2)];
+                let (blk, l) = (&self.blocks[first + s / 4], s % 4);
                 let prim = blk.prim[l];
-                #[cfg(target_arch = "x86_64")]
-                let slow = if AVX2 {
-                    // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
-                    unsafe { lanes_tri_avx2(space, &tri, prim, g, &lanes.t_min, &mut lanes.t_max, best) }
-                } else {
-                    lanes_tri(space, &tri, prim, g, &lanes.t_min, &mut lanes.t_max, best)
-                };
-                #[cfg(not(target_arch = "x86_64"))]
-                let slow = lanes_tri(space, &tri, prim, g, &lanes.t_min, &mut lanes.t_max, best);
+                let slow =
+                    lanes_tri_isa::<AVX2>(space, &blk.sheared(l, k), prim, g, &lanes.t_min, &mut lanes.t_max, best);
                 let mut m = slow;
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
@@ -1614,10 +1602,11 @@ impl Bvh {
     }
 
     /// [`Bvh::leaf_lanes`] for a coherent any-hit packet ([`Bvh::occluded_packet_coherent`]):
-    /// the rays `rays` that share axes, where that pays, are tested triangle by triangle in lanes, each lane exactly what
-    /// [`Bvh::take`] (`ANY`) computes for its ray (a fast lane hits where `t < t_max`; a lane
-    /// that needs the scalar fallback gets it). Returns the rays that hit and the rays left to
-    /// test one by one.
+    /// the rays `rays` that share axes, where that pays, are tested triangle by triangle in
+    /// lanes, each lane exactly what [`Bvh::take`] (`ANY`) computes for its ray (a fast lane
+    /// hits where `t < t_max`; a lane that needs the scalar fallback gets it). AO packets, whose
+    /// rays spread, gain nothing from it (measured). Returns the rays that hit and the rays
+    /// left to test one by one.
     #[inline(always)]
     fn leaf_lanes_any<const AVX2: bool>(&self, e: Entry, p: &Packet, rays: u32) -> (u32, u32) {
         let Packet { space, lanes, rs, .. } = p;
@@ -1640,21 +1629,11 @@ impl Bvh {
                 if open == 0 {
                     break;
                 }
-                let blk = &self.blocks[first + s / 4];
-                let l = s % 4;
-                let vert = |j: usize| [blk.v[j][k[0]][l], blk.v[j][k[1]][l], blk.v[j][k[2]][l]];
-                let tri: [[f32; 3]; 3] = [vert(0), vert(1), vert(2)];
+                let (blk, l) = (&self.blocks[first + s / 4], s % 4);
                 let prim = blk.prim[l];
                 best.found = 0;
-                #[cfg(target_arch = "x86_64")]
-                let slow = if AVX2 {
-                    // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
-                    unsafe { lanes_tri_avx2(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best) }
-                } else {
-                    lanes_tri(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best)
-                };
-                #[cfg(not(target_arch = "x86_64"))]
-                let slow = lanes_tri(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best);
+                let tri = blk.sheared(l, k);
+                let slow = lanes_tri_isa::<AVX2>(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best);
                 hit |= best.found & open;
                 let mut m = slow & open & !hit;
                 while m != 0 {
@@ -1959,6 +1938,25 @@ fn lanes_tri(
         }
     }
     slow_all
+}
+
+/// [`lanes_tri_avx2`] where `AVX2` (inside the `_avx2` traversals), else [`lanes_tri`].
+#[inline(always)]
+fn lanes_tri_isa<const AVX2: bool>(
+    space: &SpaceLanes,
+    tri: &[[f32; 3]; 3],
+    prim: u32,
+    rays: u32,
+    t_min: &[f32; PACKET],
+    t_max: &mut [f32; PACKET],
+    best: &mut BestLanes,
+) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
+        return unsafe { lanes_tri_avx2(space, tri, prim, rays, t_min, t_max, best) };
+    }
+    lanes_tri(space, tri, prim, rays, t_min, t_max, best)
 }
 
 /// [`lanes_tri`] eight lanes an instruction; the same results lane by lane.
@@ -2539,7 +2537,7 @@ fn partition_stable(refs: &mut [PrimRef], n_left: usize, left: impl Fn(Vec3A) ->
             rmin = rmin.min(Vec3A::select(k, Vec3A::INFINITY, c));
             rmax = rmax.max(Vec3A::select(k, Vec3A::NEG_INFINITY, c));
             let dst = if is_l { li } else { ri };
-            refs[dst.min(refs.len() - 1)] = *r;
+            refs[dst] = *r;
             li += is_l as usize;
             ri += !is_l as usize;
         }

@@ -321,6 +321,13 @@ impl Candidates {
 }
 
 impl Tri4 {
+    /// Lane `l`'s vertices along the axes `k` (the watertight test's sheared-space order).
+    #[inline(always)]
+    pub fn sheared(&self, l: usize, k: [usize; 3]) -> [[f32; 3]; 3] {
+        let vert = |j: usize| [self.v[j][k[0]][l], self.v[j][k[1]][l], self.v[j][k[2]][l]];
+        [vert(0), vert(1), vert(2)]
+    }
+
     pub fn lane(&self, k: usize) -> TriVerts {
         std::array::from_fn(|j| std::array::from_fn(|a| self.v[j][a].to_array()[k]))
     }
