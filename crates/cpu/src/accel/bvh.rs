@@ -51,6 +51,10 @@ const BINS: usize = 16;
 const _: () = assert!(BINS.is_power_of_two());
 /// From this many references a node is binned into two sets of bins, alternately (`split_node`).
 const DUAL_BINS_MIN: usize = 64;
+
+/// References from which a node is binned into four sets of bins (the 1M-triangle sphere's
+/// build −5 %; neutral on the bunny and Sponza).
+const QUAD_BINS_MIN: usize = 2048;
 /// Largest leaf. The SAH may stop splitting at or below this size; above it
 /// splitting is forced. On tessellated meshes the SAH rarely wants more than
 /// 4 (a cap of 4 gave the same cost on the 1M sphere); 8 leaves room for
@@ -2410,42 +2414,12 @@ fn split_node_with<const BOUND: bool>(
     let cmin = cb.min;
     let mut bins = [[Aabb::EMPTY; BINS]; 3];
     let mut counts = [[0u32; BINS]; 3];
-    #[inline(always)]
-    fn bin(r: &PrimRef, cmin: Vec3A, scale: Vec3A, bins: &mut [[Aabb; BINS]; 3], counts: &mut [[u32; BINS]; 3]) {
-        let (lo, hi) = (r.lo(), r.hi());
-        let f = ((lo + hi) - cmin) * scale;
-        for (axis, b) in bins3(f).into_iter().enumerate() {
-            // `bins3` is below BINS already: the mask only spares the bounds check.
-            let b = b & (BINS - 1);
-            bins[axis][b].grow(lo, hi);
-            counts[axis][b] += 1;
-        }
-    }
-    if n >= DUAL_BINS_MIN {
-        // Two sets of bins, alternate references: consecutive references often fall in the same
-        // bins, and each would wait for the previous one's box to be stored and loaded again.
-        // Minima, maxima and sums are exact, so the merged bins are those of one set.
-        let mut bins2 = [[Aabb::EMPTY; BINS]; 3];
-        let mut counts2 = [[0u32; BINS]; 3];
-        let pairs = refs.chunks_exact(2);
-        let rest = pairs.remainder();
-        for pair in pairs {
-            bin(&pair[0], cmin, scale, &mut bins, &mut counts);
-            bin(&pair[1], cmin, scale, &mut bins2, &mut counts2);
-        }
-        for r in rest {
-            bin(r, cmin, scale, &mut bins, &mut counts);
-        }
-        for axis in 0..3 {
-            for b in 0..BINS {
-                bins[axis][b] = bins[axis][b].union(&bins2[axis][b]);
-                counts[axis][b] += counts2[axis][b];
-            }
-        }
+    if n >= QUAD_BINS_MIN {
+        bin_in_turn::<3>(refs, cmin, scale, &mut bins, &mut counts);
+    } else if n >= DUAL_BINS_MIN {
+        bin_in_turn::<1>(refs, cmin, scale, &mut bins, &mut counts);
     } else {
-        for r in refs.iter() {
-            bin(r, cmin, scale, &mut bins, &mut counts);
-        }
+        bin_in_turn::<0>(refs, cmin, scale, &mut bins, &mut counts);
     }
 
     // Sweep: cost of "left = bins[..i]" is A_L * B_L + A_R * B_R, B the 4-triangle blocks (the
@@ -2511,6 +2485,60 @@ fn split_node_with<const BOUND: bool>(
     let lb = bins[axis][..split].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
     let rb = bins[axis][split..].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
     Some(Split { mid: i, bounds: [lb, rb], cbounds: [lcb, rcb] })
+}
+
+/// A reference into the bins of its centroid, on all three axes.
+#[inline(always)]
+fn bin(r: &PrimRef, cmin: Vec3A, scale: Vec3A, bins: &mut [[Aabb; BINS]; 3], counts: &mut [[u32; BINS]; 3]) {
+    let (lo, hi) = (r.lo(), r.hi());
+    let f = ((lo + hi) - cmin) * scale;
+    for (axis, b) in bins3(f).into_iter().enumerate() {
+        // `bins3` is below BINS already: the mask only spares the bounds check.
+        let b = b & (BINS - 1);
+        bins[axis][b].grow(lo, hi);
+        counts[axis][b] += 1;
+    }
+}
+
+/// The references binned into `bins` and `counts` (empty), by way of `1 + EXTRA` sets of bins
+/// taking the references in turn: consecutive references often fall in the same bins, and
+/// each would wait for the previous one's box to be stored and loaded again. Minima, maxima
+/// and sums are exact, so the merged bins are those of one set.
+#[inline(always)]
+fn bin_in_turn<const EXTRA: usize>(
+    refs: &[PrimRef],
+    cmin: Vec3A,
+    scale: Vec3A,
+    bins: &mut [[Aabb; BINS]; 3],
+    counts: &mut [[u32; BINS]; 3],
+) {
+    if EXTRA == 0 {
+        for r in refs {
+            bin(r, cmin, scale, bins, counts);
+        }
+        return;
+    }
+    let mut more_bins = [[[Aabb::EMPTY; BINS]; 3]; EXTRA];
+    let mut more_counts = [[[0u32; BINS]; 3]; EXTRA];
+    let groups = refs.chunks_exact(EXTRA + 1);
+    let rest = groups.remainder();
+    for g in groups {
+        bin(&g[0], cmin, scale, bins, counts);
+        for k in 0..EXTRA {
+            bin(&g[k + 1], cmin, scale, &mut more_bins[k], &mut more_counts[k]);
+        }
+    }
+    for r in rest {
+        bin(r, cmin, scale, bins, counts);
+    }
+    for (mb, mc) in more_bins.iter().zip(&more_counts) {
+        for axis in 0..3 {
+            for b in 0..BINS {
+                bins[axis][b] = bins[axis][b].union(&mb[axis][b]);
+                counts[axis][b] += mc[axis][b];
+            }
+        }
+    }
 }
 
 /// Whether a node of at most four references (one block) is a leaf by a lower bound of every
