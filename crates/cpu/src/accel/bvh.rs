@@ -559,14 +559,22 @@ impl Bvh {
         // Prim ids are compared as signed 32-bit lanes on ties (`lanes_tri_avx2`).
         assert!(tris.len() <= i32::MAX as usize, "Bvh::build: more than 2^31 - 1 triangles");
         let isa = *Isa::available().last().unwrap_or(&Isa::Baseline);
-        let mut refs: Vec<PrimRef> = tris
-            .par_iter()
+        // Every triangle's reference written in place (a known length: no pieces to join), a
+        // degenerate one marked by an empty box and dropped after.
+        let mut refs: Vec<PrimRef> = Vec::with_capacity(tris.len());
+        tris.par_iter()
             .enumerate()
-            .filter_map(|(i, t)| {
+            .map(|(i, t)| {
                 let v = verts(t);
-                (!triangle::is_degenerate(&v)).then(|| PrimRef::new(&v, i as u32))
+                if triangle::is_degenerate(&v) {
+                    PrimRef::from_box([f32::INFINITY; 3], [f32::NEG_INFINITY; 3], 0)
+                } else {
+                    PrimRef::new(&v, i as u32)
+                }
             })
-            .collect();
+            .collect_into_vec(&mut refs);
+        // Kept triangles have finite coordinates, so a finite `lo`.
+        refs.retain(|r| r.lo.x != f32::INFINITY);
 
         if refs.is_empty() {
             return Bvh {
