@@ -169,9 +169,13 @@ pub(super) fn plan(
 /// The cuts each priority `p` gets: `floor(beta * p)` (at most `MAX_PIECES - 1`), `beta` the
 /// largest (by bisection) whose total stays within `budget`.
 fn allot(prio: &[f64], budget: u64) -> Vec<u32> {
-    let cuts = |beta: f64, p: f64| (beta * p).floor().min(f64::from(MAX_PIECES - 1)) as u32;
-    // Integer totals: exact whatever the order of the parallel sum.
-    let count = |beta: f64| prio.par_iter().map(|&p| u64::from(cuts(beta, p))).sum::<u64>();
+    // `floor(beta * p)` capped: the product is never negative nor NaN (`beta > 0`, `p >= 0`
+    // finite), so the truncating conversion of the capped product is that floor (without a
+    // libm call per priority, which `floor` is without SSE4.1).
+    let cuts = |beta: f64, p: f64| (beta * p).min(f64::from(MAX_PIECES - 1)) as u32;
+    // Integer totals: exact whatever the order of the parallel sum. Some 60 totals are taken,
+    // most over a few thousand priorities: split for threads only in large pieces.
+    let count = |beta: f64| prio.par_iter().with_min_len(1 << 14).map(|&p| u64::from(cuts(beta, p))).sum::<u64>();
     let total: f64 = prio.iter().sum();
     if !(total > 0.0) || budget == 0 {
         return vec![0; prio.len()];
