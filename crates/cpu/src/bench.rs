@@ -358,6 +358,17 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             shadow_mrays: mrays(shadow.len(), time(runs, || any_packets(&shadow, &shadow_chunks, true))),
             ao_mrays: mrays(ao.len(), time(runs, || any_packets(&ao, &ao_chunks, false))),
         };
+        // The frame before the baselines run: Embree's worker threads outlive its calls and keep
+        // spinning for a while, which cost the frame up to 20 % when it came after them.
+        let render_s = median(
+            (0..runs)
+                .map(|_| {
+                    render(scene, &world, &RenderOptions { threads, ..Default::default() })
+                        .map(|o| o.seconds)
+                        .unwrap_or(f64::NAN)
+                })
+                .collect(),
+        );
 
         let split = opts.split.then(|| {
             let (lo, hi) = mesh_box(&mesh_tris);
@@ -436,15 +447,6 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             .then(|| crate::bench_embree::measure(&scene_triangles(scene), &primary, &shadow, &ao, runs, threads));
         #[cfg(not(feature = "embree-baseline"))]
         let embree = None;
-        let render_s = median(
-            (0..runs)
-                .map(|_| {
-                    render(scene, &world, &RenderOptions { threads, ..Default::default() })
-                        .map(|o| o.seconds)
-                        .unwrap_or(f64::NAN)
-                })
-                .collect(),
-        );
         Ok(BenchReport {
             triangles: mesh_tris.len(),
             bvh_bytes_per_tri: bvh.bytes() as f64 / n_tri as f64,
