@@ -1589,8 +1589,7 @@ impl Bvh {
             for s in 0..n {
                 let (blk, l) = (&self.blocks[first + s / 4], s % 4);
                 let prim = blk.prim[l];
-                let slow =
-                    lanes_tri_isa::<AVX2>(space, &blk.sheared(l, k), prim, g, &lanes.t_min, &mut lanes.t_max, best);
+                let slow = lanes_tri::<AVX2>(space, &blk.sheared(l, k), prim, g, &lanes.t_min, &mut lanes.t_max, best);
                 let mut m = slow;
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
@@ -1645,7 +1644,7 @@ impl Bvh {
                 let prim = blk.prim[l];
                 best.found = 0;
                 let tri = blk.sheared(l, k);
-                let slow = lanes_tri_isa::<AVX2>(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best);
+                let slow = lanes_tri::<AVX2>(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best);
                 hit |= best.found & open;
                 let mut m = slow & open & !hit;
                 while m != 0 {
@@ -1913,8 +1912,10 @@ impl Bvh {
 /// the rays `rays` of a packet's lanes ([`watertight4`]): a fast hit that beats the
 /// lane's best (`t < t_max`, or a tie with a lower prim) becomes it. Returns the lanes
 /// that need the scalar test's fallback.
+/// Eight lanes an instruction ([`lanes_tri_avx2`]) where `AVX2` (inside the `_avx2`
+/// traversals), else four.
 #[inline(always)]
-fn lanes_tri(
+fn lanes_tri<const AVX2: bool>(
     space: &SpaceLanes,
     tri: &[[f32; 3]; 3],
     prim: u32,
@@ -1923,6 +1924,11 @@ fn lanes_tri(
     t_max: &mut [f32; PACKET],
     best: &mut BestLanes,
 ) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
+        return unsafe { lanes_tri_avx2(space, tri, prim, rays, t_min, t_max, best) };
+    }
     let mut slow_all = 0;
     for q in 0..PACKET / 4 {
         let qm = (rays >> (4 * q)) & 0xF;
@@ -1952,26 +1958,7 @@ fn lanes_tri(
     slow_all
 }
 
-/// [`lanes_tri_avx2`] where `AVX2` (inside the `_avx2` traversals), else [`lanes_tri`].
-#[inline(always)]
-fn lanes_tri_isa<const AVX2: bool>(
-    space: &SpaceLanes,
-    tri: &[[f32; 3]; 3],
-    prim: u32,
-    rays: u32,
-    t_min: &[f32; PACKET],
-    t_max: &mut [f32; PACKET],
-    best: &mut BestLanes,
-) -> u32 {
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
-        return unsafe { lanes_tri_avx2(space, tri, prim, rays, t_min, t_max, best) };
-    }
-    lanes_tri(space, tri, prim, rays, t_min, t_max, best)
-}
-
-/// [`lanes_tri`] eight lanes an instruction; the same results lane by lane.
+/// [`lanes_tri`] in eight-lane AVX2 operations; the same results lane by lane.
 ///
 /// # Safety
 /// The CPU must support AVX2.
