@@ -10,7 +10,7 @@ use illum_cpu::bench::{self, BenchOptions};
 #[command(after_help = "Rays per second are measured over whole frames of the scene's own rays: one primary ray per \
 pixel centre, one shadow ray per primary hit and light facing it, 16 cosine-distributed AO rays per primary hit \
 (length ambient.occlusion_distance, or 1 when unlimited). Each figure is the median of --runs timed runs after a \
-warm-up. obvhs (CWBVH) traces the same rays as a baseline; the ratio illum/obvhs is printed.\n\nExamples:\n  \
+warm-up. obvhs (CWBVH) traces the same rays as a baseline; the ratio illum/obvhs is printed.\n\nillum runs on the widest instruction set the CPU has (baseline, avx2 or avx512; the report names it). ILLUM_SIMD=avx2 (or baseline) caps it, for every command: each renders the same bits.\n\nExamples:\n  \
 illum bench                          # scenes/bench-bunny.toml, all cores\n  illum bench --threads 1 --json\n  \
 illum bench --scene scenes/bench-sponza.toml\n  illum bench --threads 1 --split     # rays entering the mesh's box vs passing it")]
 pub struct Args {
@@ -62,7 +62,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let r = bench::run(&scene, &opts).map_err(anyhow::Error::msg)?;
     if a.json {
         let mut s = format!(
-            "{{\"scene\": {:?}, \"triangles\": {}, \"build_s\": {:.6}, \"bvh_bytes_per_tri\": {:.2}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}, \"render_s\": {:.6}, \"primary_single_mrays\": {:.3}, \"shadow_single_mrays\": {:.3}, \"ao_single_mrays\": {:.3}, \"threads\": {}",
+            "{{\"scene\": {:?}, \"triangles\": {}, \"build_s\": {:.6}, \"bvh_bytes_per_tri\": {:.2}, \"primary_mrays\": {:.3}, \"shadow_mrays\": {:.3}, \"ao_mrays\": {:.3}, \"render_s\": {:.6}, \"primary_single_mrays\": {:.3}, \"shadow_single_mrays\": {:.3}, \"ao_single_mrays\": {:.3}, \"threads\": {}, \"isa\": {:?}",
             path.display().to_string(),
             r.triangles,
             r.illum.build_s,
@@ -74,7 +74,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             r.primary_single_mrays,
             r.shadow_single_mrays,
             r.ao_single_mrays,
-            r.threads
+            r.threads,
+            r.isa.name()
         );
         for (name, b) in [("obvhs", r.obvhs), ("embree", r.embree)] {
             if let Some(o) = b {
@@ -112,7 +113,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         println!("{s}}}");
         return Ok(());
     }
-    println!("{}: {} triangles, {} threads", path.display(), r.triangles, r.threads);
+    println!("{}: {} triangles, {} threads, {}", path.display(), r.triangles, r.threads, r.isa.name());
     println!("  BVH: {:.2} bytes/triangle, SAH cost {:.2}", r.bvh_bytes_per_tri, r.sah_cost);
     println!("  rays per frame: {} primary, {} shadow, {} AO", r.rays.0, r.rays.1, r.rays.2);
     let cell = |x: Option<f64>| x.map(|x| format!("{x:>10.3}")).unwrap_or_else(|| format!("{:>10}", "—"));

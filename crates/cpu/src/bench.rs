@@ -76,6 +76,8 @@ pub struct BenchReport {
     /// illum's AO rays one at a time.
     pub ao_single_mrays: f64,
     pub threads: usize,
+    /// The instruction set illum's rays and frame ran on ([`crate::accel::Isa::best`]).
+    pub isa: crate::accel::Isa,
     pub rays: (usize, usize, usize),
     pub split: Option<Split>,
 }
@@ -209,15 +211,25 @@ fn primary_packets(world: &World, rays: &[BenchRay]) -> usize {
         hits
     }
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    {
         /// # Safety
         /// The CPU must support AVX2.
         #[target_feature(enable = "avx2")]
         unsafe fn avx2(world: &World, rays: &[BenchRay]) -> usize {
             cast(world, rays)
         }
-        // SAFETY: the CPU supports AVX2.
-        return unsafe { avx2(world, rays) };
+        /// # Safety
+        /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+        #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+        unsafe fn avx512(world: &World, rays: &[BenchRay]) -> usize {
+            cast(world, rays)
+        }
+        match crate::accel::Isa::best() {
+            // SAFETY: `Isa::best` names only what the CPU has.
+            crate::accel::Isa::Avx512 => return unsafe { avx512(world, rays) },
+            crate::accel::Isa::Avx2 => return unsafe { avx2(world, rays) },
+            crate::accel::Isa::Baseline => {}
+        }
     }
     cast(world, rays)
 }
@@ -250,15 +262,25 @@ fn occluded_packets(world: &World, rays: &[BenchRay], coherent: bool) -> usize {
         hits
     }
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    {
         /// # Safety
         /// The CPU must support AVX2.
         #[target_feature(enable = "avx2")]
         unsafe fn avx2(world: &World, rays: &[BenchRay], coherent: bool) -> usize {
             cast(world, rays, coherent)
         }
-        // SAFETY: the CPU supports AVX2.
-        return unsafe { avx2(world, rays, coherent) };
+        /// # Safety
+        /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+        #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+        unsafe fn avx512(world: &World, rays: &[BenchRay], coherent: bool) -> usize {
+            cast(world, rays, coherent)
+        }
+        match crate::accel::Isa::best() {
+            // SAFETY: `Isa::best` names only what the CPU has.
+            crate::accel::Isa::Avx512 => return unsafe { avx512(world, rays, coherent) },
+            crate::accel::Isa::Avx2 => return unsafe { avx2(world, rays, coherent) },
+            crate::accel::Isa::Baseline => {}
+        }
     }
     cast(world, rays, coherent)
 }
@@ -459,6 +481,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             shadow_single_mrays,
             ao_single_mrays,
             threads,
+            isa: crate::accel::Isa::best(),
             rays: (primary.len(), shadow.len(), ao.len()),
             split,
         })

@@ -337,15 +337,25 @@ fn block_directions(frame: &CameraFrame, x0: u32, y0: u32) -> [[f32; PACKET]; 3]
     let xs: [f32; PACKET] = std::array::from_fn(|j| (x0 + j as u32 % BLOCK_W) as f32 + 0.5);
     let ys: [f32; PACKET] = std::array::from_fn(|j| (y0 + j as u32 / BLOCK_W) as f32 + 0.5);
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    {
         /// # Safety
         /// The CPU must support AVX2.
         #[target_feature(enable = "avx2")]
         unsafe fn avx2(frame: &CameraFrame, xs: &[f32; PACKET], ys: &[f32; PACKET]) -> [[f32; PACKET]; 3] {
             frame.direction_lanes(xs, ys)
         }
-        // SAFETY: the CPU supports AVX2.
-        return unsafe { avx2(frame, &xs, &ys) };
+        /// # Safety
+        /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+        #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+        unsafe fn avx512(frame: &CameraFrame, xs: &[f32; PACKET], ys: &[f32; PACKET]) -> [[f32; PACKET]; 3] {
+            frame.direction_lanes(xs, ys)
+        }
+        match crate::accel::Isa::best() {
+            // SAFETY: `Isa::best` names only what the CPU has.
+            crate::accel::Isa::Avx512 => return unsafe { avx512(frame, &xs, &ys) },
+            crate::accel::Isa::Avx2 => return unsafe { avx2(frame, &xs, &ys) },
+            crate::accel::Isa::Baseline => {}
+        }
     }
     frame.direction_lanes(&xs, &ys)
 }

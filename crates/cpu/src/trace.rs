@@ -305,9 +305,13 @@ impl<'a> Tracer<'a> {
     #[inline(always)]
     fn direct<const N: usize>(&self, pts: &mut [Point], rays: &mut u64) {
         #[cfg(target_arch = "x86_64")]
-        if N > 1 && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2.
-            return unsafe { self.direct_avx2::<N>(pts, rays) };
+        if N > 1 {
+            match crate::accel::Isa::best() {
+                // SAFETY: `Isa::best` names only what the CPU has.
+                crate::accel::Isa::Avx512 => return unsafe { self.direct_avx512::<N>(pts, rays) },
+                crate::accel::Isa::Avx2 => return unsafe { self.direct_avx2::<N>(pts, rays) },
+                crate::accel::Isa::Baseline => {}
+            }
         }
         self.direct_lanes::<N>(pts, rays)
     }
@@ -320,6 +324,17 @@ impl<'a> Tracer<'a> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn direct_avx2<const N: usize>(&self, pts: &mut [Point], rays: &mut u64) {
+        self.direct_lanes::<N>(pts, rays)
+    }
+
+    /// [`Tracer::direct`] compiled for AVX-512 ([`crate::accel::Isa::Avx512`]), sixteen lanes an
+    /// instruction; the same operations, so the same bits.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+    unsafe fn direct_avx512<const N: usize>(&self, pts: &mut [Point], rays: &mut u64) {
         self.direct_lanes::<N>(pts, rays)
     }
 
@@ -517,7 +532,7 @@ impl Integrator for Tracer<'_> {
     /// ([`Tracer::shade_block`]), each pixel bit for bit what `radiance` gives for it.
     fn radiance_block(&self, origin: Vec3, dirs: &[Vec3], rngs: &mut [Rng], rays: &mut u64, out: &mut [Vec3]) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        {
             /// # Safety
             /// The CPU must support AVX2.
             #[target_feature(enable = "avx2")]
@@ -531,8 +546,25 @@ impl Integrator for Tracer<'_> {
             ) {
                 t.shade_block(origin, dirs, rngs, rays, out)
             }
-            // SAFETY: the CPU supports AVX2.
-            return unsafe { avx2(self, origin, dirs, rngs, rays, out) };
+            /// # Safety
+            /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+            #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+            unsafe fn avx512(
+                t: &Tracer,
+                origin: Vec3,
+                dirs: &[Vec3],
+                rngs: &mut [Rng],
+                rays: &mut u64,
+                out: &mut [Vec3],
+            ) {
+                t.shade_block(origin, dirs, rngs, rays, out)
+            }
+            match crate::accel::Isa::best() {
+                // SAFETY: `Isa::best` names only what the CPU has.
+                crate::accel::Isa::Avx512 => return unsafe { avx512(self, origin, dirs, rngs, rays, out) },
+                crate::accel::Isa::Avx2 => return unsafe { avx2(self, origin, dirs, rngs, rays, out) },
+                crate::accel::Isa::Baseline => {}
+            }
         }
         self.shade_block(origin, dirs, rngs, rays, out)
     }

@@ -122,23 +122,86 @@ const _: () = assert!(std::mem::size_of::<Node>() == 32);
 type BuildPair = [Node; 2];
 
 /// The box-test instruction set a tree traverses with. Every choice gives bit-identical
-/// results (see [`super::wide`]); [`Bvh::build`] picks the fastest the CPU has.
+/// results (see [`super::wide`]); [`Bvh::build`] picks [`Isa::best`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
     /// 4-lane box tests (SSE2 on x86-64, scalar code elsewhere).
     Baseline,
     /// 8-lane AVX2 box tests (x86-64 only, detected at run time).
     Avx2,
+    /// The AVX2 kernels compiled with AVX-512 (F, VL, BW, DQ) enabled: the compiler's lane
+    /// loops sixteen lanes an instruction, mask registers for their compares, 32 vector
+    /// registers (x86-64 only, detected at run time). The same operations, so the same bits.
+    Avx512,
 }
 
 impl Isa {
-    /// The instruction sets this CPU can run, `Baseline` first.
+    /// The instruction sets this CPU can run, `Baseline` first, the widest last.
     pub fn available() -> Vec<Isa> {
+        [Isa::Baseline, Isa::Avx2, Isa::Avx512].into_iter().filter(|i| i.detected()).collect()
+    }
+
+    /// Whether this CPU runs `self` (std caches the detection: a load and a test).
+    #[inline(always)]
+    pub fn detected(self) -> bool {
         #[cfg(target_arch = "x86_64")]
-        let avx2 = std::is_x86_feature_detected!("avx2");
+        return match self {
+            Isa::Baseline => true,
+            Isa::Avx2 => std::is_x86_feature_detected!("avx2"),
+            Isa::Avx512 => {
+                std::is_x86_feature_detected!("avx2")
+                    && std::is_x86_feature_detected!("avx512f")
+                    && std::is_x86_feature_detected!("avx512vl")
+                    && std::is_x86_feature_detected!("avx512bw")
+                    && std::is_x86_feature_detected!("avx512dq")
+            }
+        };
         #[cfg(not(target_arch = "x86_64"))]
-        let avx2 = false;
-        [Some(Isa::Baseline), avx2.then_some(Isa::Avx2)].into_iter().flatten().collect()
+        return self == Isa::Baseline;
+    }
+
+    /// The widest instruction set this CPU has, or a narrower one named by the environment
+    /// variable `ILLUM_SIMD` (`baseline`, `avx2` or `avx512`; a wider one than the CPU has
+    /// is not taken). Decided once per process. Every choice renders the same bits.
+    pub fn best() -> Isa {
+        use std::sync::atomic::{AtomicU8, Ordering};
+        // 0: not decided yet, else 1 + the index in `available()`'s order.
+        static BEST: AtomicU8 = AtomicU8::new(0);
+        match BEST.load(Ordering::Relaxed) {
+            1 => Isa::Baseline,
+            2 => Isa::Avx2,
+            3 => Isa::Avx512,
+            _ => {
+                let have = Isa::available();
+                let widest = *have.last().unwrap_or(&Isa::Baseline);
+                let asked = std::env::var("ILLUM_SIMD").ok().and_then(|v| Isa::parse(&v));
+                let isa = match asked {
+                    Some(a) if have.contains(&a) => a,
+                    _ => widest,
+                };
+                BEST.store(isa as u8 + 1, Ordering::Relaxed);
+                isa
+            }
+        }
+    }
+
+    /// `baseline`, `avx2` or `avx512` (any case), as `ILLUM_SIMD` names them.
+    pub fn parse(name: &str) -> Option<Isa> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "baseline" | "sse2" | "scalar" => Some(Isa::Baseline),
+            "avx2" => Some(Isa::Avx2),
+            "avx512" | "avx-512" => Some(Isa::Avx512),
+            _ => None,
+        }
+    }
+
+    /// The name `ILLUM_SIMD` and `illum bench` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Baseline => "baseline",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
     }
 }
 
@@ -558,7 +621,7 @@ impl Bvh {
     pub fn build(tris: &[[Vec3; 3]]) -> Bvh {
         // Prim ids are compared as signed 32-bit lanes on ties (`lanes_tri_avx2`).
         assert!(tris.len() <= i32::MAX as usize, "Bvh::build: more than 2^31 - 1 triangles");
-        let isa = *Isa::available().last().unwrap_or(&Isa::Baseline);
+        let isa = Isa::best();
         // Every triangle's reference written in place (a known length: no pieces to join), a
         // degenerate one marked by an empty box and dropped after.
         let mut refs: Vec<PrimRef> = Vec::with_capacity(tris.len());
@@ -768,6 +831,11 @@ impl Bvh {
             let mut best = BestLanes::NONE;
             match (isa, guard) {
                 #[cfg(target_arch = "x86_64")]
+                // SAFETY: the CPU has AVX-512 (F, VL, BW, DQ) and AVX2: checked here.
+                (Isa::Avx512, false) if Isa::Avx512.detected() => unsafe { self.packet_avx512::<false>(p, &mut best) },
+                #[cfg(target_arch = "x86_64")]
+                (Isa::Avx512, true) if Isa::Avx512.detected() => unsafe { self.packet_avx512::<true>(p, &mut best) },
+                #[cfg(target_arch = "x86_64")]
                 // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
                 (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe {
                     self.packet_avx2::<false>(p, &mut best)
@@ -867,6 +935,17 @@ impl Bvh {
     /// is kilobytes), whose `valid` stays 0 where no ray can be set up.
     #[inline(always)]
     fn set_up_packet(&self, isa: Isa, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+        #[cfg(target_arch = "x86_64")]
+        if isa == Isa::Avx512 && isa.detected() {
+            /// # Safety
+            /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+            #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+            unsafe fn avx512(bvh: &Bvh, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+                bvh.set_up_lanes(rays, enter, p)
+            }
+            // SAFETY: the CPU supports them.
+            return unsafe { avx512(self, rays, enter, p) };
+        }
         #[cfg(target_arch = "x86_64")]
         if isa == Isa::Avx2 && std::is_x86_feature_detected!("avx2") {
             /// # Safety
@@ -1128,6 +1207,11 @@ impl Bvh {
     fn occ_dispatch<const COHERENT: bool>(&self, isa: Isa, guard: bool, p: &Packet) -> u32 {
         match (isa, guard) {
             #[cfg(target_arch = "x86_64")]
+            // SAFETY: the CPU has AVX-512 (F, VL, BW, DQ) and AVX2: checked here.
+            (Isa::Avx512, false) if Isa::Avx512.detected() => unsafe { self.occ_packet_avx512::<false, COHERENT>(p) },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx512, true) if Isa::Avx512.detected() => unsafe { self.occ_packet_avx512::<true, COHERENT>(p) },
+            #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
             (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe {
                 self.occ_packet_avx2::<false, COHERENT>(p)
@@ -1327,6 +1411,15 @@ impl Bvh {
         // depending on how the caller happened to store them (store forwarding).
         match (isa, !inv.is_finite()) {
             #[cfg(target_arch = "x86_64")]
+            // SAFETY: the CPU has AVX-512 (F, VL, BW, DQ) and AVX2: checked here.
+            (Isa::Avx512, false) if Isa::Avx512.detected() => unsafe {
+                self.traverse_avx512::<ANY, false>(o, d, inv, t_min, t_max)
+            },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx512, true) if Isa::Avx512.detected() => unsafe {
+                self.traverse_avx512::<ANY, true>(o, d, inv, t_min, t_max)
+            },
+            #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has AVX2: checked here, once per process (std caches it).
             (Isa::Avx2, false) if std::is_x86_feature_detected!("avx2") => unsafe {
                 self.traverse_avx2::<ANY, false>(o, d, inv, t_min, t_max)
@@ -1414,7 +1507,16 @@ impl Bvh {
     #[inline(always)]
     fn cull_packet(&self, isa: Isa, p: &RayPacket) -> u32 {
         #[cfg(target_arch = "x86_64")]
-        let (fast, slow) = if isa == Isa::Avx2 && std::is_x86_feature_detected!("avx2") {
+        let (fast, slow) = if isa == Isa::Avx512 && isa.detected() {
+            /// # Safety
+            /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+            #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+            unsafe fn avx512(bvh: &Bvh, p: &RayPacket) -> (u32, u32) {
+                bvh.cull_lanes(p)
+            }
+            // SAFETY: the CPU supports them.
+            unsafe { avx512(self, p) }
+        } else if isa == Isa::Avx2 && std::is_x86_feature_detected!("avx2") {
             /// # Safety
             /// The CPU must support AVX2.
             #[target_feature(enable = "avx2")]
@@ -1502,6 +1604,17 @@ impl Bvh {
     #[target_feature(enable = "avx2")]
     #[inline(never)]
     unsafe fn packet_avx2<const GUARD: bool>(&self, p: &mut Packet, best: &mut BestLanes) {
+        self.traverse_packet::<GUARD, true>(p, best)
+    }
+
+    /// The packet traversal compiled for AVX-512 ([`Isa::Avx512`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+    #[inline(never)]
+    unsafe fn packet_avx512<const GUARD: bool>(&self, p: &mut Packet, best: &mut BestLanes) {
         self.traverse_packet::<GUARD, true>(p, best)
     }
 
@@ -1672,6 +1785,17 @@ impl Bvh {
         self.traverse_occ::<GUARD, true, COHERENT>(p)
     }
 
+    /// The any-hit packet traversal compiled for AVX-512 ([`Isa::Avx512`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+    #[inline(never)]
+    unsafe fn occ_packet_avx512<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
+        self.traverse_occ::<GUARD, true, COHERENT>(p)
+    }
+
     #[inline(never)]
     fn occ_packet_baseline<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
         self.traverse_occ::<GUARD, false, COHERENT>(p)
@@ -1737,6 +1861,24 @@ impl Bvh {
     #[target_feature(enable = "avx2")]
     #[inline(never)]
     unsafe fn traverse_avx2<const ANY: bool, const GUARD: bool>(
+        &self,
+        o: Vec3A,
+        d: Vec3A,
+        inv: Vec3A,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<(u32, Hit)> {
+        self.set_up_and_traverse::<ANY, GUARD, true>(o, d, inv, t_min, t_max)
+    }
+
+    /// The traversal compiled for AVX-512 ([`Isa::Avx512`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+    #[inline(never)]
+    unsafe fn traverse_avx512<const ANY: bool, const GUARD: bool>(
         &self,
         o: Vec3A,
         d: Vec3A,
@@ -3068,6 +3210,22 @@ mod tests {
             assert_eq!(base.1.map(f32::to_bits), avx.1.map(f32::to_bits));
         }
         base
+    }
+
+    #[test]
+    fn isa_names_round_trip_and_the_best_is_available() {
+        for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512] {
+            assert_eq!(Isa::parse(isa.name()), Some(isa));
+            assert_eq!(Isa::parse(&isa.name().to_uppercase()), Some(isa));
+        }
+        assert_eq!(Isa::parse("neon"), None);
+        let have = Isa::available();
+        assert_eq!(have[0], Isa::Baseline);
+        assert!(have.iter().all(|i| i.detected()));
+        assert!(have.contains(&Isa::best()), "{:?} not in {have:?}", Isa::best());
+        // Wider sets need the narrower ones: AVX-512 code calls the AVX2 kernels.
+        assert!(!have.contains(&Isa::Avx512) || have.contains(&Isa::Avx2));
+        eprintln!("ISAs on this CPU: {have:?}; best {:?}", Isa::best());
     }
 
     #[test]
