@@ -323,6 +323,21 @@ impl World {
         rays.t_max = t_hi;
         let mut tri = [None; PACKET];
         self.bvh.intersect_rays(&rays, &mut tri);
+        // The hits' shading records and vertices requested all at once before any is read:
+        // they lie in mesh order, mostly not in cache, and the records below would otherwise
+        // wait for them a few at a time.
+        #[cfg(target_arch = "x86_64")]
+        for h in tri.iter().flatten() {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let k = h.prim as usize;
+            if let (Some(s), Some(v)) = (self.tri_shading.get(k), self.tris.get(k)) {
+                // SAFETY: SSE is in every x86-64 CPU; a prefetch reads nothing.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>((s as *const TriShading).cast());
+                    _mm_prefetch::<_MM_HINT_T0>((v as *const [Vec3; 3]).cast());
+                }
+            }
+        }
         for (i, h) in tri.iter().enumerate() {
             if let Some(h) = h {
                 hits.set(i, &self.triangle_hit(h));
