@@ -532,6 +532,74 @@ impl RayLanes {
         }
         mask
     }
+
+    /// [`RayLanes::test_child_avx2`] in 16-lane AVX-512 operations; the same mask.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+    #[inline]
+    unsafe fn test_child_avx512(&self, n: &Node8, k: usize, near: [usize; 3]) -> u32 {
+        use std::arch::x86_64::*;
+        let mut mask = 0;
+        for h in 0..PACKET / 16 {
+            // SAFETY: every row is 128 bytes, read unaligned.
+            unsafe {
+                let mut tn = _mm512_loadu_ps(self.t_min.as_ptr().add(16 * h));
+                let mut tf = _mm512_loadu_ps(self.t_max.as_ptr().add(16 * h));
+                for (a, &na) in near.iter().enumerate() {
+                    let np = _mm512_set1_ps(n.b[a][na][k]);
+                    let fp = _mm512_set1_ps(n.b[a][1 - na][k]);
+                    let inv = _mm512_loadu_ps(self.inv[a].as_ptr().add(16 * h));
+                    let t0 =
+                        _mm512_mul_ps(_mm512_sub_ps(np, _mm512_loadu_ps(self.org_near[a].as_ptr().add(16 * h))), inv);
+                    let t1 =
+                        _mm512_mul_ps(_mm512_sub_ps(fp, _mm512_loadu_ps(self.org_far[a].as_ptr().add(16 * h))), inv);
+                    tn = _mm512_max_ps(t0, tn);
+                    tf = _mm512_min_ps(t1, tf);
+                }
+                mask |= (_mm512_cmp_ps_mask::<_CMP_LE_OQ>(tn, tf) as u32) << (16 * h);
+            }
+        }
+        mask
+    }
+
+    /// [`RayLanes::test_child_same_org_avx2`] in 16-lane AVX-512 operations; the same mask.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+    #[inline]
+    unsafe fn test_child_same_org_avx512(
+        &self,
+        n: &Node8,
+        k: usize,
+        near: [usize; 3],
+        on: [f32; 3],
+        of: [f32; 3],
+    ) -> u32 {
+        use std::arch::x86_64::*;
+        let dn = |a: usize| _mm512_set1_ps(n.b[a][near[a]][k] - on[a]);
+        let df = |a: usize| _mm512_set1_ps(n.b[a][1 - near[a]][k] - of[a]);
+        let (dn, df) = ([dn(0), dn(1), dn(2)], [df(0), df(1), df(2)]);
+        let mut mask = 0;
+        for h in 0..PACKET / 16 {
+            // SAFETY: as in `test_child_avx512`.
+            unsafe {
+                let mut tn = _mm512_loadu_ps(self.t_min.as_ptr().add(16 * h));
+                let mut tf = _mm512_loadu_ps(self.t_max.as_ptr().add(16 * h));
+                for a in 0..3 {
+                    let inv = _mm512_loadu_ps(self.inv[a].as_ptr().add(16 * h));
+                    tn = _mm512_max_ps(_mm512_mul_ps(dn[a], inv), tn);
+                    tf = _mm512_min_ps(_mm512_mul_ps(df[a], inv), tf);
+                }
+                mask |= (_mm512_cmp_ps_mask::<_CMP_LE_OQ>(tn, tf) as u32) << (16 * h);
+            }
+        }
+        mask
+    }
 }
 
 impl Packet {
@@ -1143,10 +1211,11 @@ impl Bvh {
     /// distances where `NEAR` (for ordering; a lower bound of the rays'). With a bundle bound
     /// and enough rays ([`IA_MIN_RAYS`]; [`IA_MIN_RAYS_ANY`] without `NEAR`, i.e. any hit):
     /// one conservative test for the whole packet, then each child it hits against all the
-    /// rays' lanes at once (each lane exactly its ray's own test); otherwise each ray's own
-    /// test of the node.
+    /// rays' lanes at once (each lane exactly its ray's own test; sixteen lanes an instruction
+    /// where `Z`, only inside the `_avx512` traversals); otherwise each ray's own test of the
+    /// node.
     #[inline(always)]
-    fn children<const GUARD: bool, const AVX2: bool, const NEAR: bool>(
+    fn children<const GUARD: bool, const AVX2: bool, const Z: bool, const NEAR: bool>(
         &self,
         p: &Packet,
         node: &Node8,
@@ -1169,8 +1238,12 @@ impl Bvh {
                 let k = hit.trailing_zeros() as usize;
                 hit &= hit - 1;
                 #[cfg(target_arch = "x86_64")]
-                // SAFETY: as above.
-                let m = if AVX2 && ia.same_org {
+                // SAFETY: as above; Z = true only inside the `_avx512` traversals.
+                let m = if Z && ia.same_org {
+                    unsafe { p.lanes.test_child_same_org_avx512(node, k, ia.near, ia.near_lo, ia.far_lo) }
+                } else if Z {
+                    unsafe { p.lanes.test_child_avx512(node, k, ia.near) }
+                } else if AVX2 && ia.same_org {
                     unsafe { p.lanes.test_child_same_org_avx2(node, k, ia.near, ia.near_lo, ia.far_lo) }
                 } else if AVX2 {
                     unsafe { p.lanes.test_child_avx2(node, k, ia.near) }
@@ -1604,7 +1677,7 @@ impl Bvh {
     #[target_feature(enable = "avx2")]
     #[inline(never)]
     unsafe fn packet_avx2<const GUARD: bool>(&self, p: &mut Packet, best: &mut BestLanes) {
-        self.traverse_packet::<GUARD, true>(p, best)
+        self.traverse_packet::<GUARD, true, false>(p, best)
     }
 
     /// The packet traversal compiled for AVX-512 ([`Isa::Avx512`]).
@@ -1615,19 +1688,23 @@ impl Bvh {
     #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
     #[inline(never)]
     unsafe fn packet_avx512<const GUARD: bool>(&self, p: &mut Packet, best: &mut BestLanes) {
-        self.traverse_packet::<GUARD, true>(p, best)
+        self.traverse_packet::<GUARD, true, true>(p, best)
     }
 
     #[inline(never)]
     fn packet_baseline<const GUARD: bool>(&self, p: &mut Packet, best: &mut BestLanes) {
-        self.traverse_packet::<GUARD, false>(p, best)
+        self.traverse_packet::<GUARD, false, false>(p, best)
     }
 
     /// Closest-hit traversal of a packet: one walk of the tree for all its rays, each node's
     /// children tested per ray (the single-ray slab test), a child visited with the set of
     /// rays that hit it, nearest (by the least entry distance of those rays) first.
     #[inline(always)]
-    fn traverse_packet<const GUARD: bool, const AVX2: bool>(&self, p: &mut Packet, best: &mut BestLanes) {
+    fn traverse_packet<const GUARD: bool, const AVX2: bool, const Z: bool>(
+        &self,
+        p: &mut Packet,
+        best: &mut BestLanes,
+    ) {
         let mut stack = [MaybeUninit::<(Entry, u32)>::uninit(); STACK8];
         let mut sp = 0usize;
         let mut cur = (Entry::new(0, 0, 0.0), p.valid);
@@ -1641,7 +1718,7 @@ impl Bvh {
                 if pushed & best.found != 0 { p.lanes.reaching::<AVX2>(pushed, e.t) } else { (pushed, p.t_max_hi) };
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
-                let (child_rays, t_near) = self.children::<GUARD, AVX2, true>(p, node, rays, t_hi);
+                let (child_rays, t_near) = self.children::<GUARD, AVX2, Z, true>(p, node, rays, t_hi);
                 let base = sp;
                 for k in 0..WIDTH {
                     if child_rays[k] == 0 {
@@ -1782,7 +1859,7 @@ impl Bvh {
     #[target_feature(enable = "avx2")]
     #[inline(never)]
     unsafe fn occ_packet_avx2<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
-        self.traverse_occ::<GUARD, true, COHERENT>(p)
+        self.traverse_occ::<GUARD, true, false, COHERENT>(p)
     }
 
     /// The any-hit packet traversal compiled for AVX-512 ([`Isa::Avx512`]).
@@ -1793,12 +1870,12 @@ impl Bvh {
     #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
     #[inline(never)]
     unsafe fn occ_packet_avx512<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
-        self.traverse_occ::<GUARD, true, COHERENT>(p)
+        self.traverse_occ::<GUARD, true, true, COHERENT>(p)
     }
 
     #[inline(never)]
     fn occ_packet_baseline<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
-        self.traverse_occ::<GUARD, false, COHERENT>(p)
+        self.traverse_occ::<GUARD, false, false, COHERENT>(p)
     }
 
     /// Any-hit traversal of a packet: one walk of the tree, each visit carrying the set of
@@ -1807,7 +1884,10 @@ impl Bvh {
     /// child the bundle hits is tested against the rays' lanes together; otherwise each ray
     /// tests the node alone. Returns the mask of occluded rays.
     #[inline(always)]
-    fn traverse_occ<const GUARD: bool, const AVX2: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
+    fn traverse_occ<const GUARD: bool, const AVX2: bool, const Z: bool, const COHERENT: bool>(
+        &self,
+        p: &Packet,
+    ) -> u32 {
         let mut stack = [MaybeUninit::<(Entry, u32)>::uninit(); STACK8];
         let mut sp = 0usize;
         let mut done = 0u32;
@@ -1816,7 +1896,7 @@ impl Bvh {
             let (e, rays) = (cur.0, cur.1 & !done);
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
-                let (child_rays, _) = self.children::<GUARD, AVX2, false>(p, node, rays, p.t_max_hi);
+                let (child_rays, _) = self.children::<GUARD, AVX2, Z, false>(p, node, rays, p.t_max_hi);
                 for k in (0..WIDTH).rev() {
                     if child_rays[k] != 0 {
                         stack[sp].write((Entry::new(node.child[k], node.count[k], 0.0), child_rays[k]));
