@@ -631,15 +631,19 @@ impl Tracer<'_> {
             }
         }
         // `shade_begin`: V = −dir, both normals turned to the viewer, emission from the front.
+        // Axis by axis, so that each loop is one vector operation over the lanes.
+        let mut front = [false; P];
         for i in 0..P {
             let v = [-dir[0][i], -dir[1][i], -dir[2][i]];
-            let front = (hits.ng[0][i] * v[0] + hits.ng[1][i] * v[1]) + hits.ng[2][i] * v[2] > 0.0;
-            for a in 0..3 {
-                pl.v[a][i] = v[a];
+            front[i] = (hits.ng[0][i] * v[0] + hits.ng[1][i] * v[1]) + hits.ng[2][i] * v[2] > 0.0;
+        }
+        for a in 0..3 {
+            for i in 0..P {
+                pl.v[a][i] = -dir[a][i];
                 pl.p[a][i] = hits.p[a][i];
-                pl.ng[a][i] = if front { hits.ng[a][i] } else { -hits.ng[a][i] };
-                pl.n[a][i] = if front { hits.ns[a][i] } else { -hits.ns[a][i] };
-                emission[a][i] = if front { emission[a][i] } else { 0.0 };
+                pl.ng[a][i] = if front[i] { hits.ng[a][i] } else { -hits.ng[a][i] };
+                pl.n[a][i] = if front[i] { hits.ns[a][i] } else { -hits.ns[a][i] };
+                emission[a][i] = if front[i] { emission[a][i] } else { 0.0 };
             }
         }
         let lane = |x: &[[f32; P]; 3], i: usize| Vec3::new(x[0][i], x[1][i], x[2][i]);
