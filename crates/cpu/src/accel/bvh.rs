@@ -233,16 +233,21 @@ pub const PACKET: usize = 32;
 
 /// Per-ray state of a packet ([`Bvh::intersect_packet`], [`Bvh::occluded_packet`]): each
 /// ray's own test constants, and the slab-test constants struct-of-arrays (one lane a ray) for
-/// testing one child box against all the packet's rays at once. Lanes outside `valid` are
-/// uninitialised in `rs`/`tr` (or hold an earlier packet's rays) and are never read but
-/// masked off.
+/// testing one child box against all the packet's rays at once. Lanes outside `valid` (and
+/// `tr` outside `tr_built`) are uninitialised or hold an earlier packet's rays, and are never
+/// read but masked off.
 struct Packet {
-    rs: [MaybeUninit<RaySpace>; PACKET],
-    tr: [MaybeUninit<TravRay>; PACKET],
+    /// Each ray's slab-test constants in one place, for the nodes where rays are tested one
+    /// by one (read from `lanes` they would cost a load each), written only once some node
+    /// tests that ray alone ([`Bvh::children`]): packets whose rays stay together never do.
+    tr: std::cell::UnsafeCell<[MaybeUninit<TravRay>; PACKET]>,
+    /// The rays whose `tr` is written.
+    tr_built: std::cell::Cell<u32>,
     /// The rays' slab-test constants by lane; for closest hits `lanes.t_max` is each ray's
     /// current `t_hi` (its best hit so far).
     lanes: RayLanes,
-    /// The rays in the triangle test's sheared space by lanes (written with `rs`).
+    /// The rays in the triangle test's sheared space by lanes (one ray's [`RaySpace`] read
+    /// back by [`SpaceLanes::ray`]).
     space: SpaceLanes,
     valid: u32,
     /// The bundle's interval bound, where its rays share direction signs (and with them
@@ -280,6 +285,8 @@ struct RayLanes {
     inv: [[f32; PACKET]; 3],
     t_min: [f32; PACKET],
     t_max: [f32; PACKET],
+    /// The direction's sign bits (bit a: axis a negative), [`TravRay::signs`].
+    signs: [u32; PACKET],
 }
 
 /// The rays of a packet in the watertight test's sheared space, struct-of-arrays: lane `i`
@@ -293,19 +300,41 @@ struct SpaceLanes {
     org: [[f32; PACKET]; 3],
     shear: [[f32; PACKET]; 3],
     by_axes: [u32; 6],
+    /// Each ray's axes combination ([`axes_of`]), the index of `by_axes` it is in.
+    axes: [u32; PACKET],
 }
 
 impl SpaceLanes {
-    const EMPTY: SpaceLanes = SpaceLanes { org: [[0.0; PACKET]; 3], shear: [[0.0; PACKET]; 3], by_axes: [0; 6] };
+    const EMPTY: SpaceLanes =
+        SpaceLanes { org: [[0.0; PACKET]; 3], shear: [[0.0; PACKET]; 3], by_axes: [0; 6], axes: [0; PACKET] };
+
+    /// Lane `i`'s ray as a [`RaySpace`], for the triangle test of one ray: the lane's values
+    /// put back in place (copies, so the same bits the scalar constructor gives).
+    #[inline(always)]
+    fn ray(&self, i: usize) -> RaySpace {
+        const AXES: [Axis; 3] = [Axis::X, Axis::Y, Axis::Z];
+        let k = axes_of(self.axes[i] as usize);
+        RaySpace {
+            o: [self.org[0][i], self.org[1][i], self.org[2][i]],
+            kx: AXES[k[0]],
+            ky: AXES[k[1]],
+            kz: AXES[k[2]],
+            sx: self.shear[0][i],
+            sy: self.shear[1][i],
+            sz: self.shear[2][i],
+        }
+    }
 
     /// Lane `i` := the ray of `rs`.
     #[inline(always)]
     #[cfg(test)]
     fn set(&mut self, i: usize, rs: &RaySpace) {
         let k = [rs.kx as usize, rs.ky as usize, rs.kz as usize];
-        self.by_axes[2 * k[2] + usize::from(k[0] != (k[2] + 1) % 3)] |= 1 << i;
-        for (row, &ka) in self.org.iter_mut().zip(&k) {
-            row[i] = rs.org[ka];
+        let c = 2 * k[2] + usize::from(k[0] != (k[2] + 1) % 3);
+        self.by_axes[c] |= 1 << i;
+        self.axes[i] = c as u32;
+        for (row, &o) in self.org.iter_mut().zip(&rs.o) {
+            row[i] = o;
         }
         (self.shear[0][i], self.shear[1][i], self.shear[2][i]) = (rs.sx, rs.sy, rs.sz);
     }
@@ -372,7 +401,24 @@ impl RayLanes {
         inv: [[1.0; PACKET]; 3],
         t_min: [f32::INFINITY; PACKET],
         t_max: [f32::NEG_INFINITY; PACKET],
+        signs: [0; PACKET],
     };
+
+    /// Lane `i`'s ray as a [`TravRay`], for the slab test of one ray: the lane's values (the
+    /// same bits `TravRay::with_inv` gives).
+    #[inline(always)]
+    fn trav(&self, i: usize) -> TravRay {
+        let lane = |v: &[[f32; PACKET]; 3]| [v[0][i], v[1][i], v[2][i]];
+        let (sg, inv) = (self.signs[i], lane(&self.inv));
+        TravRay {
+            org_near: lane(&self.org_near),
+            org_far: lane(&self.org_far),
+            inv,
+            near: [sg as usize & 1, (sg as usize >> 1) & 1, (sg as usize >> 2) & 1],
+            needs_nan_guard: !inv.iter().all(|v| v.is_finite()),
+            signs: sg,
+        }
+    }
 
     /// The lanes of `mask` whose `t_max` is not below `t` (all of them where `t` is NaN), and
     /// the greatest `t_max` among them (-inf for none).
@@ -436,6 +482,7 @@ impl RayLanes {
             (self.org_near[a][i], self.org_far[a][i], self.inv[a][i]) = (tr.org_near[a], tr.org_far[a], tr.inv[a]);
         }
         (self.t_min[i], self.t_max[i]) = (t_min, t_max);
+        self.signs[i] = tr.signs;
     }
 
     /// Which rays of the lanes hit child `k` of `n` (near planes per `near`, shared by every
@@ -605,8 +652,8 @@ impl RayLanes {
 impl Packet {
     /// No rays yet.
     const EMPTY: Packet = Packet {
-        rs: [const { MaybeUninit::uninit() }; PACKET],
-        tr: [const { MaybeUninit::uninit() }; PACKET],
+        tr: std::cell::UnsafeCell::new([const { MaybeUninit::uninit() }; PACKET]),
+        tr_built: std::cell::Cell::new(0),
         lanes: RayLanes::EMPTY,
         space: SpaceLanes::EMPTY,
         valid: 0,
@@ -620,6 +667,7 @@ impl Packet {
     #[inline(always)]
     fn clear(&mut self) {
         self.valid = 0;
+        self.tr_built.set(0);
         self.space.by_axes = [0; 6];
         self.ia = None;
         (self.t_min_lo, self.t_max_hi) = (f32::INFINITY, f32::NEG_INFINITY);
@@ -1058,6 +1106,7 @@ impl Bvh {
             signs[j] = u32::from(d[0].is_sign_negative())
                 | u32::from(d[1].is_sign_negative()) << 1
                 | u32::from(d[2].is_sign_negative()) << 2;
+            p.lanes.signs[j] = signs[j];
             nan[j] = !(inv[0].is_finite() && inv[1].is_finite() && inv[2].is_finite());
             // `RaySpace::with_inv`: z the dominant axis, x and y the next two (swapped for a
             // negative z, keeping the winding), the shears d_x/d_z and d_y/d_z, 1/d_z.
@@ -1082,12 +1131,12 @@ impl Bvh {
             let (x, y) = ((z + 1) % 3, (z + 2) % 3);
             let (x, y) = if dz < 0.0 { (y, x) } else { (x, y) };
             (kz[j], swap[j], dz_ok[j]) = (z, dz < 0.0, dz != 0.0);
+            p.space.axes[j] = 2 * u32::from(z) + u32::from(dz < 0.0);
             (shear[0][j], shear[1][j], sz[j]) = (pick(&d, x) / dz, pick(&d, y) / dz, pick(&inv, z));
             let sp = &mut p.space;
             (sp.org[0][j], sp.org[1][j], sp.org[2][j]) = (pick(&o, x), pick(&o, y), pick(&o, z));
             (sp.shear[0][j], sp.shear[1][j], sp.shear[2][j]) = (shear[0][j], shear[1][j], sz[j]);
         }
-        const AXES: [Axis; 3] = [Axis::X, Axis::Y, Axis::Z];
         let mut guard = false;
         // Rays by their direction signs (bit i of `by_sign[s]`: ray i has signs s).
         let mut by_sign = [0u32; 8];
@@ -1105,39 +1154,18 @@ impl Bvh {
             if !dz_ok[i] {
                 continue;
             }
-            let lane = |v: &[[f32; PACKET]; 3]| [v[0][i], v[1][i], v[2][i]];
-            let (z, x, y) = (kz[i] as usize, (kz[i] as usize + 1) % 3, (kz[i] as usize + 2) % 3);
-            let (x, y) = if swap[i] { (y, x) } else { (x, y) };
-            let rs = RaySpace {
-                org: lane(&rays.org),
-                kx: AXES[x],
-                ky: AXES[y],
-                kz: AXES[z],
-                sx: shear[0][i],
-                sy: shear[1][i],
-                sz: sz[i],
-            };
-            let sg = signs[i];
-            let tr = TravRay {
-                org_near: lane(&p.lanes.org_near),
-                org_far: lane(&p.lanes.org_far),
-                inv: lane(&p.lanes.inv),
-                near: [sg as usize & 1, (sg as usize >> 1) & 1, (sg as usize >> 2) & 1],
-                needs_nan_guard: nan[i],
-                signs: sg,
-            };
+            // A ray's `RaySpace` and `TravRay` are not written out: where one ray is tested
+            // alone, `SpaceLanes::ray` and `RayLanes::trav` read them back from its lanes.
+            let lane = |v: &[[f32; PACKET]; 3]| Vec3A::new(v[0][i], v[1][i], v[2][i]);
             guard |= nan[i];
-            by_sign[sg as usize] |= 1 << i;
-            p.space.by_axes[2 * z + usize::from(swap[i])] |= 1 << i;
-            let (on, of, inv) =
-                (Vec3A::from_array(tr.org_near), Vec3A::from_array(tr.org_far), Vec3A::from_array(tr.inv));
+            by_sign[signs[i] as usize] |= 1 << i;
+            p.space.by_axes[2 * kz[i] as usize + usize::from(swap[i])] |= 1 << i;
+            let (on, of, inv) = (lane(&p.lanes.org_near), lane(&p.lanes.org_far), lane(&p.lanes.inv));
             (near_lo, near_hi) = (near_lo.min(on), near_hi.max(on));
             (far_lo, far_hi) = (far_lo.min(of), far_hi.max(of));
             (inv_lo, inv_hi) = (inv_lo.min(inv), inv_hi.max(inv));
             (t_lo, t_hi) = (t_lo.min(rays.t_min[i]), t_hi.max(rays.t_max[i]));
             p.valid |= 1 << i;
-            p.rs[i].write(rs);
-            p.tr[i].write(tr);
         }
         self.bundle_up(p, guard, by_sign, [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi], (t_lo, t_hi))
     }
@@ -1201,8 +1229,8 @@ impl Bvh {
             p.lanes.set(i, &tr, rays.t_min[i], rays.t_max[i]);
             p.space.set(i, &rs);
             p.valid |= 1 << i;
-            p.rs[i].write(rs);
-            p.tr[i].write(tr);
+            p.tr.get_mut()[i].write(p.lanes.trav(i));
+            *p.tr_built.get_mut() |= 1 << i;
         }
         self.bundle_up(p, guard, by_sign, [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi], (t_lo, t_hi))
     }
@@ -1257,12 +1285,23 @@ impl Bvh {
             return (child_rays, t_near);
         }
         let mut t_near = [f32::INFINITY; WIDTH];
+        let mut need = rays & !p.tr_built.get();
+        if need != 0 {
+            p.tr_built.set(p.tr_built.get() | need);
+            while need != 0 {
+                let i = need.trailing_zeros() as usize;
+                need &= need - 1;
+                // SAFETY: no reference into `tr` is held here (those below last one loop).
+                unsafe { (*p.tr.get())[i].write(p.lanes.trav(i)) };
+            }
+        }
         let mut m = rays;
         while m != 0 {
             let i = m.trailing_zeros() as usize;
             m &= m - 1;
-            // SAFETY: every ray in `valid` has its `tr` written.
-            let tr = unsafe { p.tr[i].assume_init_ref() };
+            // SAFETY: every ray in `rays` has its `tr` written (above), and no reference into
+            // `tr` outlives this loop.
+            let tr = unsafe { (*p.tr.get())[i].assume_init_ref() };
             let (hit, tn) = test8::<GUARD, AVX2>(tr, node, p.lanes.t_min[i], p.lanes.t_max[i]);
             for k in 0..WIDTH {
                 let h = (hit >> k) & 1;
@@ -1745,8 +1784,7 @@ impl Bvh {
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
-                    // SAFETY: every ray in `valid` has its `rs` written.
-                    let rs = unsafe { p.rs[i].assume_init_ref() };
+                    let rs = &p.space.ray(i);
                     let mut b = best.get(i, p.lanes.t_max[i]);
                     self.leaf::<false, AVX2>(e, rs, p.lanes.t_min[i], &mut p.lanes.t_max[i], &mut b);
                     best.put(i, b);
@@ -1794,7 +1832,7 @@ impl Bvh {
     /// (Coherent any-hit packets have their own form, [`Bvh::leaf_lanes_any`].)
     #[inline(always)]
     fn leaf_lanes<const AVX2: bool>(&self, e: Entry, p: &mut Packet, rays: u32, best: &mut BestLanes) -> u32 {
-        let Packet { space, lanes, rs, .. } = p;
+        let Packet { space, lanes, .. } = p;
         let (first, n) = (e.a() as usize, e.n() as usize);
         let mut rest = rays;
         for (c, &group) in space.by_axes.iter().enumerate() {
@@ -1812,8 +1850,7 @@ impl Bvh {
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
-                    // SAFETY: every ray in `valid` (and `rays`) has its `rs` written.
-                    let rs = unsafe { rs[i].assume_init_ref() };
+                    let rs = &space.ray(i);
                     let t_hi = &mut lanes.t_max[i];
                     let found = best.found >> i & 1 != 0;
                     // Up to and including t_hi (ties), as the fast lanes.
@@ -1838,7 +1875,7 @@ impl Bvh {
     /// left to test one by one.
     #[inline(always)]
     fn leaf_lanes_any<const AVX2: bool>(&self, e: Entry, p: &Packet, rays: u32) -> (u32, u32) {
-        let Packet { space, lanes, rs, .. } = p;
+        let Packet { space, lanes, .. } = p;
         // The lane test lowers a lane's `t_max` to its hit; an any-hit ray stops there, so a copy
         // takes it (the packet's lanes stay as set up).
         let mut t_max = lanes.t_max;
@@ -1868,8 +1905,7 @@ impl Bvh {
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
-                    // SAFETY: every ray in `valid` (and `rays`) has its `rs` written.
-                    let rs = unsafe { rs[i].assume_init_ref() };
+                    let rs = &space.ray(i);
                     if triangle::intersect(rs, &blk.lane(l), lanes.t_min[i], t_max[i]).is_some() {
                         hit |= 1 << i;
                     }
@@ -1945,8 +1981,7 @@ impl Bvh {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
                     let (mut t_hi, mut best) = (p.lanes.t_max[i], None);
-                    // SAFETY: every ray in `valid` has its `rs` written.
-                    let rs = unsafe { p.rs[i].assume_init_ref() };
+                    let rs = &p.space.ray(i);
                     if self.leaf::<true, AVX2>(e, rs, p.lanes.t_min[i], &mut t_hi, &mut best) {
                         done |= 1 << i;
                     }
@@ -3068,10 +3103,14 @@ mod tests {
             assert_eq!(lane(&a.lanes), lane(&b.lanes), "{isa:?}: lanes of ray {i}");
             let space = |s: &SpaceLanes| [s.org, s.shear].map(|x| [x[0][i], x[1][i], x[2][i]].map(f32::to_bits));
             assert_eq!(space(&a.space), space(&b.space), "{isa:?}: sheared-space lanes of ray {i}");
-            // SAFETY: `valid` lanes are written.
-            let (ra, rb) = unsafe { (a.rs[i].assume_init_ref(), b.rs[i].assume_init_ref()) };
-            let (ta, tb) = unsafe { (a.tr[i].assume_init_ref(), b.tr[i].assume_init_ref()) };
-            assert_eq!(format!("{ra:?} {ta:?}"), format!("{rb:?} {tb:?}"), "{isa:?}: ray {i}");
+            // The ray read back from its lanes is what the scalar constructors give it.
+            let (o, d) = (Vec3A::from(rays.origin(i)), Vec3A::from(rays.dir(i)));
+            let inv = Vec3A::ONE / d;
+            let rs = RaySpace::with_inv(o, d, inv).expect("a valid lane has a ray space");
+            let tr = TravRay::with_inv(o, d, inv, bvh.pad(o));
+            let want = format!("{rs:?} {tr:?}");
+            assert_eq!(format!("{:?} {:?}", a.space.ray(i), a.lanes.trav(i)), want, "{isa:?}: ray {i}");
+            assert_eq!(format!("{:?} {:?}", b.space.ray(i), b.lanes.trav(i)), want, "scalar set-up: ray {i}");
         }
     }
 

@@ -42,7 +42,8 @@ impl Axis {
 /// Per-ray constants of the sheared ray space.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct RaySpace {
-    pub org: [f32; 3],
+    /// The origin along `kx, ky, kz` (`org[kx], org[ky], org[kz]`), as the test reads it.
+    pub o: [f32; 3],
     pub kx: Axis,
     pub ky: Axis,
     pub kz: Axis,
@@ -90,7 +91,8 @@ impl RaySpace {
         }
         // One vector division for both shears: the same IEEE quotients as two scalar ones.
         let s = dir / glam::Vec3A::splat(dz);
-        Some(Self { org: org.to_array(), kx, ky, kz, sx: s[kx as usize], sy: s[ky as usize], sz: inv[kz as usize] })
+        let o = [org[kx as usize], org[ky as usize], org[kz as usize]];
+        Some(Self { o, kx, ky, kz, sx: s[kx as usize], sy: s[ky as usize], sz: inv[kz as usize] })
     }
 }
 
@@ -111,20 +113,20 @@ pub(crate) struct Hit {
 #[inline(always)]
 pub(crate) fn intersect(rs: &RaySpace, tri: &TriVerts, t_min: f32, t_max: f32) -> Option<Hit> {
     let (kx, ky, kz) = (rs.kx as usize, rs.ky as usize, rs.kz as usize);
-    let o = &rs.org;
+    let [ox, oy, oz] = rs.o;
     let [a, b, c] = tri;
 
     // Vertices relative to the origin, then sheared. Each vertex goes
     // through exactly the same operations in every triangle that uses it.
-    let az = a[kz] - o[kz];
-    let bz = b[kz] - o[kz];
-    let cz = c[kz] - o[kz];
-    let ax = (a[kx] - o[kx]) - rs.sx * az;
-    let ay = (a[ky] - o[ky]) - rs.sy * az;
-    let bx = (b[kx] - o[kx]) - rs.sx * bz;
-    let by = (b[ky] - o[ky]) - rs.sy * bz;
-    let cx = (c[kx] - o[kx]) - rs.sx * cz;
-    let cy = (c[ky] - o[ky]) - rs.sy * cz;
+    let az = a[kz] - oz;
+    let bz = b[kz] - oz;
+    let cz = c[kz] - oz;
+    let ax = (a[kx] - ox) - rs.sx * az;
+    let ay = (a[ky] - oy) - rs.sy * az;
+    let bx = (b[kx] - ox) - rs.sx * bz;
+    let by = (b[ky] - oy) - rs.sy * bz;
+    let cx = (c[kx] - ox) - rs.sx * cz;
+    let cy = (c[ky] - oy) - rs.sy * cz;
 
     // Scaled barycentrics (2D edge functions). `u` is the weight of `a`.
     let u = cx * by - cy * bx;

@@ -338,7 +338,7 @@ impl Tri4 {
     pub fn candidates(&self, rs: &RaySpace, valid: u32, t_min: f32, t_hi: f32) -> Candidates {
         let (kx, ky, kz) = (rs.kx as usize, rs.ky as usize, rs.kz as usize);
         let v: [[Vec4; 3]; 3] = std::array::from_fn(|j| [self.v[j][kx], self.v[j][ky], self.v[j][kz]]);
-        let o = [Vec4::splat(rs.org[kx]), Vec4::splat(rs.org[ky]), Vec4::splat(rs.org[kz])];
+        let o = [Vec4::splat(rs.o[0]), Vec4::splat(rs.o[1]), Vec4::splat(rs.o[2])];
         let s = [Vec4::splat(rs.sx), Vec4::splat(rs.sy), Vec4::splat(rs.sz)];
         let Some(h) = watertight4(&v, o, s, Vec4::splat(t_min), Vec4::splat(t_hi), valid) else {
             return Candidates::NONE;
@@ -371,7 +371,7 @@ impl Tri4 {
         // `map` into a `target_feature` function, and a call per triangle test costs 5-10 %.
         let row = |j: usize| [both(j, k[0]), both(j, k[1]), both(j, k[2])];
         let v: [[__m256; 3]; 3] = [row(0), row(1), row(2)];
-        let o = [_mm256_set1_ps(rs.org[k[0]]), _mm256_set1_ps(rs.org[k[1]]), _mm256_set1_ps(rs.org[k[2]])];
+        let o = [_mm256_set1_ps(rs.o[0]), _mm256_set1_ps(rs.o[1]), _mm256_set1_ps(rs.o[2])];
         let s = [_mm256_set1_ps(rs.sx), _mm256_set1_ps(rs.sy), _mm256_set1_ps(rs.sz)];
         let (lo, hi) = (_mm256_set1_ps(t_min), _mm256_set1_ps(t_hi));
         // SAFETY: the CPU supports AVX2 (this function's contract).
