@@ -264,7 +264,7 @@ struct Packet {
 #[inline(always)]
 fn with_packet<R>(f: impl FnOnce(&mut Packet) -> R) -> R {
     thread_local! {
-        static PACKET_STATE: std::cell::RefCell<Box<Packet>> = std::cell::RefCell::new(Box::new(Packet::EMPTY));
+        static PACKET_STATE: std::cell::RefCell<Box<Packet>> = std::cell::RefCell::new(Box::new(Packet::empty()));
     }
     PACKET_STATE.with(|cell| match cell.try_borrow_mut() {
         Ok(mut p) => {
@@ -272,7 +272,7 @@ fn with_packet<R>(f: impl FnOnce(&mut Packet) -> R) -> R {
             f(&mut p)
         }
         // Not reached (no traversal starts another), but a nested use would get its own.
-        Err(_) => f(&mut Box::new(Packet::EMPTY)),
+        Err(_) => f(&mut Box::new(Packet::empty())),
     })
 }
 
@@ -650,17 +650,19 @@ impl RayLanes {
 }
 
 impl Packet {
-    /// No rays yet.
-    const EMPTY: Packet = Packet {
-        tr: std::cell::UnsafeCell::new([const { MaybeUninit::uninit() }; PACKET]),
-        tr_built: std::cell::Cell::new(0),
-        lanes: RayLanes::EMPTY,
-        space: SpaceLanes::EMPTY,
-        valid: 0,
-        ia: None,
-        t_min_lo: f32::INFINITY,
-        t_max_hi: f32::NEG_INFINITY,
-    };
+    /// No rays yet (a function, not a constant: `tr_built` is a `Cell`).
+    fn empty() -> Packet {
+        Packet {
+            tr: std::cell::UnsafeCell::new([const { MaybeUninit::uninit() }; PACKET]),
+            tr_built: std::cell::Cell::new(0),
+            lanes: RayLanes::EMPTY,
+            space: SpaceLanes::EMPTY,
+            valid: 0,
+            ia: None,
+            t_min_lo: f32::INFINITY,
+            t_max_hi: f32::NEG_INFINITY,
+        }
+    }
 
     /// No rays. Lanes keep what earlier packets wrote: every read of a lane is of a ray in
     /// `valid` (set up afresh) or masked by `valid`.
@@ -3082,7 +3084,7 @@ mod tests {
     /// every ray's constants and slab-test lanes with the same bits.
     fn set_up_agrees(bvh: &Bvh, isa: Isa, rays: &RayPacket, active: u32) {
         let enter = bvh.cull_packet(isa, rays) & active;
-        let (mut a, mut b) = (Packet::EMPTY, Packet::EMPTY);
+        let (mut a, mut b) = (Packet::empty(), Packet::empty());
         let got = bvh.set_up_packet(isa, rays, enter, &mut a);
         let want = bvh.set_up_packet_scalar(rays, enter, &mut b);
         assert_eq!((got, a.valid), (want, b.valid), "{isa:?}: set-up of {rays:?}");
