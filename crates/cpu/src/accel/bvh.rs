@@ -1089,9 +1089,8 @@ impl Bvh {
         // axes and shears, the direction signs.
         let (b0, b1) = (self.bounds.0, self.bounds.1);
         let max = |a: f32, b: f32| if a > b { a } else { b };
-        let (mut kz, mut swap, mut dz_ok) = ([0u8; PACKET], [false; PACKET], [false; PACKET]);
-        let (mut shear, mut sz) = ([[0.0f32; PACKET]; 2], [0.0f32; PACKET]);
-        let (mut signs, mut nan) = ([0u32; PACKET], [false; PACKET]);
+        let mut dz_ok = [false; PACKET];
+        let mut nan = [false; PACKET];
         for j in 0..rays.len.div_ceil(8).min(PACKET / 8) * 8 {
             let o = [rays.org[0][j], rays.org[1][j], rays.org[2][j]];
             let d = [rays.dir[0][j], rays.dir[1][j], rays.dir[2][j]];
@@ -1105,10 +1104,9 @@ impl Bvh {
                 (p.lanes.org_near[a][j], p.lanes.org_far[a][j], p.lanes.inv[a][j]) = (o[a] + s, o[a] - s, inv[a]);
             }
             (p.lanes.t_min[j], p.lanes.t_max[j]) = (rays.t_min[j], rays.t_max[j]);
-            signs[j] = u32::from(d[0].is_sign_negative())
+            p.lanes.signs[j] = u32::from(d[0].is_sign_negative())
                 | u32::from(d[1].is_sign_negative()) << 1
                 | u32::from(d[2].is_sign_negative()) << 2;
-            p.lanes.signs[j] = signs[j];
             nan[j] = !(inv[0].is_finite() && inv[1].is_finite() && inv[2].is_finite());
             // `RaySpace::with_inv`: z the dominant axis, x and y the next two (swapped for a
             // negative z, keeping the winding), the shears d_x/d_z and d_y/d_z, 1/d_z.
@@ -1132,12 +1130,11 @@ impl Bvh {
             let dz = pick(&d, z);
             let (x, y) = ((z + 1) % 3, (z + 2) % 3);
             let (x, y) = if dz < 0.0 { (y, x) } else { (x, y) };
-            (kz[j], swap[j], dz_ok[j]) = (z, dz < 0.0, dz != 0.0);
+            dz_ok[j] = dz != 0.0;
             p.space.axes[j] = 2 * u32::from(z) + u32::from(dz < 0.0);
-            (shear[0][j], shear[1][j], sz[j]) = (pick(&d, x) / dz, pick(&d, y) / dz, pick(&inv, z));
             let sp = &mut p.space;
             (sp.org[0][j], sp.org[1][j], sp.org[2][j]) = (pick(&o, x), pick(&o, y), pick(&o, z));
-            (sp.shear[0][j], sp.shear[1][j], sp.shear[2][j]) = (shear[0][j], shear[1][j], sz[j]);
+            (sp.shear[0][j], sp.shear[1][j], sp.shear[2][j]) = (pick(&d, x) / dz, pick(&d, y) / dz, pick(&inv, z));
         }
         let mut guard = false;
         // Rays by their direction signs (bit i of `by_sign[s]`: ray i has signs s).
@@ -1160,8 +1157,8 @@ impl Bvh {
             // alone, `SpaceLanes::ray` and `RayLanes::trav` read them back from its lanes.
             let lane = |v: &[[f32; PACKET]; 3]| Vec3A::new(v[0][i], v[1][i], v[2][i]);
             guard |= nan[i];
-            by_sign[signs[i] as usize] |= 1 << i;
-            p.space.by_axes[2 * kz[i] as usize + usize::from(swap[i])] |= 1 << i;
+            by_sign[p.lanes.signs[i] as usize] |= 1 << i;
+            p.space.by_axes[p.space.axes[i] as usize] |= 1 << i;
             let (on, of, inv) = (lane(&p.lanes.org_near), lane(&p.lanes.org_far), lane(&p.lanes.inv));
             (near_lo, near_hi) = (near_lo.min(on), near_hi.max(on));
             (far_lo, far_hi) = (far_lo.min(of), far_hi.max(of));
@@ -1231,8 +1228,6 @@ impl Bvh {
             p.lanes.set(i, &tr, rays.t_min[i], rays.t_max[i]);
             p.space.set(i, &rs);
             p.valid |= 1 << i;
-            p.tr.get_mut()[i].write(p.lanes.trav(i));
-            *p.tr_built.get_mut() |= 1 << i;
         }
         self.bundle_up(p, guard, by_sign, [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi], (t_lo, t_hi))
     }
