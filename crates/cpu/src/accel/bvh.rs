@@ -5,7 +5,11 @@
 //! triangles) are first pre-split into several references with tight boxes
 //! ([`super::presplit`]); then binned SAH (Wald 2007, "On fast Construction of
 //! SAH-based Bounding Volume Hierarchies") with [`BINS`] bins on all three
-//! axes per node over the references; the
+//! axes per node over the references; where the best object split's sides
+//! overlap much (large triangles), also a binned spatial split (Stich et al.
+//! 2009, "Spatial Splits in Bounding Volume Hierarchies"): a plane that cuts the
+//! references crossing it in two, taken where it costs less, within a budget of
+//! extra references ([`SPATIAL_BUDGET`]). The
 //! SAH also decides when a node of at most [`MAX_LEAF`] triangles becomes a
 //! leaf. Subtrees above [`PAR_MIN`] triangles are built in parallel with
 //! `rayon::join`; the result is deterministic (independent of thread count)
@@ -55,6 +59,29 @@ const DUAL_BINS_MIN: usize = 64;
 /// References from which a node is binned into four sets of bins (the 1M-triangle sphere's
 /// build −5 %; neutral on the bunny and Sponza).
 const QUAD_BINS_MIN: usize = 2048;
+/// Extra references the spatial splits may add, as a fraction of the references (after the
+/// pre-split). Measured on Sponza (in process, trees alternated frame by frame): 0.1 gave the
+/// primary rays as much as 0.3, for less build time and memory.
+const SPATIAL_BUDGET: f64 = 0.1;
+/// A node tries a spatial split where its best object split's sides overlap by more than this
+/// fraction of the root's area (Stich et al. 2009's alpha)...
+const SPATIAL_OVERLAP: f32 = 1e-5;
+/// ... and by more than this fraction of its own. Nodes of evenly sized triangles (the bunny,
+/// the 1M-triangle sphere) overlap less; their spatial sweeps changed neither their trees'
+/// SAH cost nor their rays but took build time (the bunny's +57 % at 0, the sphere's +50 % at
+/// 0.1 with a [`SPATIAL_MIN`] of 64 and +33 % at 0.2 with 16, nothing measurable at 0.2 with
+/// 256).
+const SPATIAL_OVERLAP_NODE: f32 = 0.2;
+/// Least references of a node that tries a spatial split. Sponza's primary rays gained as
+/// much at 256 as at 5 (the cut triangles that matter are large, so cut high in the tree),
+/// and the build cost a third of what it did at 5.
+const SPATIAL_MIN: usize = 256;
+/// A node tries a spatial split only if a reference spans more than this fraction of its
+/// longest axis.
+const SPATIAL_LARGE: f32 = 0.25;
+/// Spatial bins (slabs along the node's longest axis). 32 bins, or all three axes, gave
+/// Sponza's rays nothing more (within 1 %) at up to twice the build time.
+const SPATIAL_BINS: usize = 16;
 /// Largest leaf. The SAH may stop splitting at or below this size; above it
 /// splitting is forced. On tessellated meshes the SAH rarely wants more than
 /// 4 (a cap of 4 gave the same cost on the 1M sphere); 8 leaves room for
@@ -813,9 +840,16 @@ impl Bvh {
         // scenes (1e30) don't overflow and tiny ones (1e-30) don't underflow.
         let ext = (bounds.max - bounds.min).max_element();
         let area_scale = if ext > 0.0 && ext.is_finite() && (1.0 / ext).is_finite() { 1.0 / ext } else { 1.0 };
-        let ctx = Ctx { area_scale };
+        // Room for the spatial splits' extra references (`SPATIAL_BUDGET`): the tree is built
+        // over `refs[..n]` with the rest free; a subtree's slice ends in its share of the
+        // free room, and leaves refer to where their references lie (the free slots between
+        // are never read).
+        let n = refs.len();
+        let cap = n + (SPATIAL_BUDGET * n as f64) as usize;
+        refs.resize(cap, refs[0]);
+        let ctx = Ctx { area_scale, tris, spatial_area: SPATIAL_OVERLAP * bounds.half_area(area_scale) };
 
-        let (root, sub) = build_par(&mut refs, 0, &bounds, &cbounds, 0, &ctx);
+        let (root, sub) = build_par(&mut refs, n, 0, &bounds, &cbounds, 0, &ctx);
         let mut build_pairs = vec![[Node::EMPTY; 2]];
         let root = flatten(root, sub, &mut build_pairs);
 
@@ -2441,8 +2475,13 @@ fn half_area_f64((min, max): ([f32; 3], [f32; 3])) -> f64 {
 
 // ---------------------------------------------------------------- build --
 
-struct Ctx {
+struct Ctx<'a> {
     area_scale: f32,
+    /// The input triangles (spatial splits cut references to them).
+    tris: &'a [[Vec3; 3]],
+    /// Least overlap (scaled half area) of an object split's sides for which a spatial split
+    /// is tried ([`SPATIAL_OVERLAP`] of the root's); infinite: never.
+    spatial_area: f32,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -2527,10 +2566,13 @@ impl PrimRef {
     }
 }
 
-/// Outcome of splitting a node: `refs[..mid]` / `refs[mid..]` with their
-/// boxes and centroid boxes.
+/// Outcome of splitting a node: the left child's `mid` references at `refs[..mid]`, its slice
+/// `refs[..rstart]` (its references and its share of the free room), the right child's `nr`
+/// at `refs[rstart..]`, with their boxes and centroid boxes.
 struct Split {
     mid: usize,
+    rstart: usize,
+    nr: usize,
     bounds: [Aabb; 2],
     cbounds: [Aabb; 2],
 }
@@ -2544,20 +2586,30 @@ enum Sub {
     Par(Box<(Node, Sub, Node, Sub)>),
 }
 
-fn build_par(refs: &mut [PrimRef], base: usize, bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &Ctx) -> (Node, Sub) {
-    if refs.len() < PAR_MIN {
+/// The subtree over the `n` references `refs[..n]` (the rest of `refs`: free room for the
+/// spatial splits' extra references), `refs[0]` at `base` of the build's array.
+fn build_par(
+    refs: &mut [PrimRef],
+    n: usize,
+    base: usize,
+    bounds: &Aabb,
+    cb: &Aabb,
+    depth: u32,
+    ctx: &Ctx,
+) -> (Node, Sub) {
+    if n < PAR_MIN {
         let mut out = Vec::new();
-        let node = build_serial(refs, base, bounds, cb, depth, ctx, &mut out);
+        let node = build_serial(refs, n, base, bounds, cb, depth, ctx, &mut out);
         let sub = if node.is_leaf() { Sub::Leaf } else { Sub::Serial(out) };
         return (node, sub);
     }
-    match split_node(refs, bounds, cb, depth, ctx) {
-        None => (Node::new(bounds, base as u32, refs.len() as u32), Sub::Leaf),
+    match split_node(refs, n, bounds, cb, depth, ctx) {
+        None => (Node::new(bounds, base as u32, n as u32), Sub::Leaf),
         Some(s) => {
-            let (l, r) = refs.split_at_mut(s.mid);
+            let (l, r) = refs.split_at_mut(s.rstart);
             let ((ln, ls), (rn, rs)) = rayon::join(
-                || build_par(l, base, &s.bounds[0], &s.cbounds[0], depth + 1, ctx),
-                || build_par(r, base + s.mid, &s.bounds[1], &s.cbounds[1], depth + 1, ctx),
+                || build_par(l, s.mid, base, &s.bounds[0], &s.cbounds[0], depth + 1, ctx),
+                || build_par(r, s.nr, base + s.rstart, &s.bounds[1], &s.cbounds[1], depth + 1, ctx),
             );
             (Node::new(bounds, 0, 0), Sub::Par(Box::new((ln, ls, rn, rs))))
         }
@@ -2567,8 +2619,10 @@ fn build_par(refs: &mut [PrimRef], base: usize, bounds: &Aabb, cb: &Aabb, depth:
 /// Depth-first build into `out`; returns the subtree root (which the caller
 /// places). Children pairs are pushed before their subtrees, so a pair is
 /// followed in memory by its left child's subtree.
+#[allow(clippy::too_many_arguments)]
 fn build_serial(
     refs: &mut [PrimRef],
+    n: usize,
     base: usize,
     bounds: &Aabb,
     cb: &Aabb,
@@ -2576,14 +2630,14 @@ fn build_serial(
     ctx: &Ctx,
     out: &mut Vec<BuildPair>,
 ) -> Node {
-    match split_node(refs, bounds, cb, depth, ctx) {
-        None => Node::new(bounds, base as u32, refs.len() as u32),
+    match split_node(refs, n, bounds, cb, depth, ctx) {
+        None => Node::new(bounds, base as u32, n as u32),
         Some(s) => {
             let p = out.len();
             out.push([Node::EMPTY; 2]);
-            let (l, r) = refs.split_at_mut(s.mid);
-            let ln = build_serial(l, base, &s.bounds[0], &s.cbounds[0], depth + 1, ctx, out);
-            let rn = build_serial(r, base + s.mid, &s.bounds[1], &s.cbounds[1], depth + 1, ctx, out);
+            let (l, r) = refs.split_at_mut(s.rstart);
+            let ln = build_serial(l, s.mid, base, &s.bounds[0], &s.cbounds[0], depth + 1, ctx, out);
+            let rn = build_serial(r, s.nr, base + s.rstart, &s.bounds[1], &s.cbounds[1], depth + 1, ctx, out);
             out[p] = [ln, rn];
             Node::new(bounds, p as u32, 0)
         }
@@ -2657,20 +2711,24 @@ fn bins3(f: Vec3A) -> [usize; 3] {
 
 /// Chooses and performs a split, or returns `None` for a leaf.
 #[inline(always)]
-fn split_node(refs: &mut [PrimRef], bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &Ctx) -> Option<Split> {
-    split_node_with::<true>(refs, bounds, cb, depth, ctx)
+fn split_node(refs: &mut [PrimRef], n: usize, bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &Ctx) -> Option<Split> {
+    split_node_with::<true>(refs, n, bounds, cb, depth, ctx)
 }
 
 /// [`split_node`]; `BOUND`: nodes of one block that a lower bound of every split's cost
 /// already makes leaves skip the bins (the same choice, see [`small_leaf_by_bound`]).
+/// The node's references are `all[..n]`; the rest of `all` is free room, which the children
+/// share (and a spatial split's extra references take).
 fn split_node_with<const BOUND: bool>(
-    refs: &mut [PrimRef],
+    all: &mut [PrimRef],
+    n: usize,
     bounds: &Aabb,
     cb: &Aabb,
     depth: u32,
     ctx: &Ctx,
 ) -> Option<Split> {
-    let n = refs.len();
+    let free = all.len() - n;
+    let refs = &mut all[..n];
     if n <= 1 {
         return None;
     }
@@ -2678,10 +2736,16 @@ fn split_node_with<const BOUND: bool>(
     if cext.max_element() <= 0.0 {
         // All centroids coincide: no plane separates them, so split by
         // count only when the leaf would be too large.
-        return (n > MAX_LEAF).then(|| split_at(refs, n / 2));
+        return (n > MAX_LEAF).then(|| {
+            let sp = split_at(&all[..n], n / 2);
+            spread(all, sp)
+        });
     }
     if depth >= SAH_DEPTH {
-        return (n > MAX_LEAF).then(|| median_split(refs, cb));
+        return (n > MAX_LEAF).then(|| {
+            let sp = median_split(&mut all[..n], cb);
+            spread(all, sp)
+        });
     }
     // Half the nodes the build visits hold at most four references, and nearly all of them
     // become leaves: this spares them the bins' set-up and sweep (the build −4 to −10 %).
@@ -2747,24 +2811,207 @@ fn split_node_with<const BOUND: bool>(
     }
     let (cost, axis, split) = best;
     if !cost.is_finite() {
-        return (n > MAX_LEAF).then(|| median_split(refs, cb));
+        return (n > MAX_LEAF).then(|| {
+            let sp = median_split(&mut all[..n], cb);
+            spread(all, sp)
+        });
     }
+    let lb = bins[axis][..split].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
+    let rb = bins[axis][split..].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
+
+    // A spatial split where the object split's sides overlap (Stich et al. 2009), if it costs
+    // less and its extra references fit the free room.
+    let mut spatial = None;
+    if free > 0 && n >= SPATIAL_MIN {
+        let overlap = Aabb { min: lb.min.max(rb.min), max: lb.max.min(rb.max) };
+        let a = overlap.half_area(s);
+        if overlap.min.cmple(overlap.max).all()
+            && a > ctx.spatial_area
+            && a > SPATIAL_OVERLAP_NODE * bounds.half_area(s)
+        {
+            spatial = spatial_sweep(refs, bounds, free, ctx).filter(|sp| sp.0 < cost);
+        }
+    }
+    let cost = spatial.map_or(cost, |sp| sp.0);
     if n <= MAX_LEAF && leaf_pays(n, bounds.half_area(s), cost) {
         return None;
     }
+    if let Some((_, saxis, pos)) = spatial {
+        if let Some(sp) = spatial_split(all, n, saxis, pos, ctx) {
+            return Some(sp);
+        }
+    }
+    let refs = &mut all[..n];
 
     // Partition with exactly the binning arithmetic, tracking the children's
     // centroid boxes on the way; their boxes come from the bins.
     let left = |c: Vec3A| bins3((c - cmin) * scale)[axis] < split;
-    let (i, lcb, rcb) = if (32..=PAR_MIN).contains(&n) {
-        partition_stable(refs, counts[axis][..split].iter().sum::<u32>() as usize, left)
-    } else {
-        partition_swap(refs, left)
-    };
-    debug_assert_eq!(i as u32, counts[axis][..split].iter().sum::<u32>());
-    let lb = bins[axis][..split].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
-    let rb = bins[axis][split..].iter().fold(Aabb::EMPTY, |a, b| a.union(b));
-    Some(Split { mid: i, bounds: [lb, rb], cbounds: [lcb, rcb] })
+    let n_left = counts[axis][..split].iter().sum::<u32>() as usize;
+    if (32..=PAR_MIN).contains(&n) {
+        // The right side written straight to where `spread` would move it.
+        let rstart = n_left + share(free, n_left, n - n_left);
+        let (lcb, rcb) = partition_stable(all, n, n_left, rstart, left);
+        return Some(Split { mid: n_left, rstart, nr: n - n_left, bounds: [lb, rb], cbounds: [lcb, rcb] });
+    }
+    let (i, lcb, rcb) = partition_swap(refs, left);
+    debug_assert_eq!(i, n_left);
+    Some(spread(all, Split { mid: i, rstart: i, nr: n - i, bounds: [lb, rb], cbounds: [lcb, rcb] }))
+}
+
+/// The left child's share of `free` slots, in proportion to the children's references.
+#[inline(always)]
+fn share(free: usize, nl: usize, nr: usize) -> usize {
+    (free as u128 * nl as u128 / (nl + nr) as u128) as usize
+}
+
+/// The split `s` of `all`'s first `s.mid + s.nr` references (the right child's right after the
+/// left's) with the free room after them shared in proportion to the children's references:
+/// the right child's move up by the left child's share.
+fn spread(all: &mut [PrimRef], mut s: Split) -> Split {
+    let (nl, nr) = (s.mid, s.nr);
+    let k = share(all.len() - nl - nr, nl, nr);
+    if k > 0 {
+        all.copy_within(nl..nl + nr, nl + k);
+    }
+    s.rstart = nl + k;
+    s
+}
+
+/// The cheapest spatial split of the node `refs` (box `bounds`) that adds at most `free`
+/// references: `(cost, axis, plane)`, the cost as the object sweep's (sides' areas times
+/// their blocks). The box's longest axis is cut into [`SPATIAL_BINS`] slabs, each reference
+/// into a piece in every slab its box spans; a plane's left side holds the references entering
+/// a slab before it, its right side those leaving one after it.
+fn spatial_sweep(refs: &[PrimRef], bounds: &Aabb, free: usize, ctx: &Ctx) -> Option<(f32, usize, f32)> {
+    let s = ctx.area_scale;
+    let n = refs.len();
+    let (bmin, bmax) = (bounds.min.to_array(), bounds.max.to_array());
+    let mut best: Option<(f32, usize, f32)> = None;
+    let ext = (bounds.max - bounds.min).to_array();
+    let longest = (0..3).fold(0, |m, i| if ext[i] > ext[m] { i } else { m });
+    let (nb, axis) = (SPATIAL_BINS, longest);
+    let (lo, hi) = (bmin[axis], bmax[axis]);
+    let w = (hi - lo) / nb as f32;
+    if !(w > 0.0) || !w.is_finite() {
+        return None;
+    }
+    // Only large references gain from cuts: none where every one is below a quarter of the
+    // axis (on the bunny, whose nodes overlap as much, the sweeps found nothing but took a
+    // fifth of the build; a pass over the boxes alone costs a fraction of that).
+    if !refs.iter().any(|r| r.hi().to_array()[axis] - r.lo().to_array()[axis] > SPATIAL_LARGE * (hi - lo)) {
+        return None;
+    }
+    let plane = |k: usize| lo + w * k as f32;
+    let bin = |x: f32| (((x - lo) / w) as usize).min(nb - 1);
+    let mut bins = [Aabb::EMPTY; SPATIAL_BINS];
+    let mut entry = [0u32; SPATIAL_BINS];
+    let mut exit = [0u32; SPATIAL_BINS];
+    for r in refs {
+        let (rlo, rhi) = (r.lo(), r.hi());
+        let (b0, b1) = (bin(rlo.to_array()[axis]), bin(rhi.to_array()[axis]));
+        entry[b0] += 1;
+        exit[b1] += 1;
+        if b0 == b1 {
+            bins[b0].grow(rlo, rhi);
+            continue;
+        }
+        // The slabs' boxes only estimate the cost (the split itself cuts conservatively):
+        // each is the box of the triangle's vertices in the slab and its edges' crossings
+        // of the slab's two planes, clamped to the reference's box, in plain f32.
+        let t = ctx.tris[r.idx() as usize].map(Vec3A::from);
+        let ta = t.map(|p| p.to_array()[axis]);
+        let crossings = |p: f32, b: &mut Aabb| {
+            for i in 0..3 {
+                let j = (i + 1) % 3;
+                if (ta[i] < p) != (ta[j] < p) {
+                    let x = t[i] + (t[j] - t[i]) * ((p - ta[i]) / (ta[j] - ta[i]));
+                    b.grow_point(x);
+                }
+            }
+        };
+        let (rl, rh) = (rlo.to_array()[axis], rhi.to_array()[axis]);
+        for (b, slab) in bins.iter_mut().enumerate().take(b1 + 1).skip(b0) {
+            let (p0, p1) = (plane(b).max(rl), plane(b + 1).min(rh));
+            let mut bx = Aabb::EMPTY;
+            for (k, &a) in ta.iter().enumerate() {
+                if a >= p0 && a <= p1 {
+                    bx.grow_point(t[k]);
+                }
+            }
+            crossings(p0, &mut bx);
+            crossings(p1, &mut bx);
+            let c = Aabb { min: bx.min.max(rlo), max: bx.max.min(rhi) };
+            if c.min.cmple(c.max).all() {
+                slab.grow(c.min, c.max);
+            }
+        }
+    }
+    let mut right_area = [0.0f32; SPATIAL_BINS];
+    let mut right_count = [0u32; SPATIAL_BINS];
+    let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
+    for k in (1..nb).rev() {
+        acc = acc.union(&bins[k]);
+        cnt += exit[k];
+        right_area[k] = acc.half_area(s);
+        right_count[k] = cnt;
+    }
+    let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
+    for k in 1..nb {
+        acc = acc.union(&bins[k - 1]);
+        cnt += entry[k - 1];
+        let (nl, nr) = (cnt as usize, right_count[k] as usize);
+        if nl == 0 || nr == 0 || nl + nr > n + free {
+            continue;
+        }
+        let cost = acc.half_area(s) * blocks(nl as u32) + right_area[k] * blocks(nr as u32);
+        if best.is_none_or(|b| cost < b.0) {
+            best = Some((cost, axis, plane(k)));
+        }
+    }
+    best
+}
+
+/// Splits `all[..n]` at the plane `x[axis] = pos`: references on one side go there, those
+/// crossing it are cut in two ([`presplit::split_at_plane`]) while the free room lasts, and
+/// then go whole to the side of their centre; the children share the free room left
+/// ([`spread`]). `None` (nothing moved) where one side would be empty.
+fn spatial_split(all: &mut [PrimRef], n: usize, axis: usize, pos: f32, ctx: &Ctx) -> Option<Split> {
+    let mut free = all.len() - n;
+    let (mut left, mut right) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for r in &all[..n] {
+        let (lo, hi) = (r.lo().to_array()[axis], r.hi().to_array()[axis]);
+        if hi <= pos {
+            left.push(*r);
+        } else if lo >= pos {
+            right.push(*r);
+        } else if free == 0 {
+            if lo + hi < 2.0 * pos {
+                left.push(*r)
+            } else {
+                right.push(*r)
+            }
+        } else {
+            let t = ctx.tris[r.idx() as usize].map(|p| p.to_array().map(f64::from));
+            match presplit::split_at_plane(&t, &(r.lo().to_array(), r.hi().to_array()), axis, pos) {
+                [Some(l), Some(h)] => {
+                    free -= 1;
+                    left.push(PrimRef::from_box(l.0, l.1, r.idx()));
+                    right.push(PrimRef::from_box(h.0, h.1, r.idx()));
+                }
+                [Some(l), None] => left.push(PrimRef::from_box(l.0, l.1, r.idx())),
+                [None, Some(h)] => right.push(PrimRef::from_box(h.0, h.1, r.idx())),
+                [None, None] => left.push(*r),
+            }
+        }
+    }
+    if left.is_empty() || right.is_empty() {
+        return None;
+    }
+    let (nl, nr) = (left.len(), right.len());
+    all[..nl].copy_from_slice(&left);
+    all[nl..nl + nr].copy_from_slice(&right);
+    let (l, r) = (scan(&left), scan(&right));
+    Some(spread(all, Split { mid: nl, rstart: nl, nr, bounds: [l.0, r.0], cbounds: [l.1, r.1] }))
 }
 
 /// A reference into the bins of its centroid, on all three axes.
@@ -2866,17 +3113,24 @@ fn partition_swap(refs: &mut [PrimRef], left: impl Fn(Vec3A) -> bool) -> (usize,
     (i, lcb, rcb)
 }
 
-/// [`partition_swap`]'s sides (`n_left` known from the bins), order kept within each side, by
-/// way of a per-thread buffer and without a branch per reference (the side of each is
-/// unpredictable: most of a swap partition's time went to mispredictions).
-fn partition_stable(refs: &mut [PrimRef], n_left: usize, left: impl Fn(Vec3A) -> bool) -> (usize, Aabb, Aabb) {
+/// [`partition_swap`]'s sides of `all[..n]` (`n_left` known from the bins) with the right side
+/// at `all[rstart..]`, order kept within each side, by way of a per-thread buffer and without a
+/// branch per reference (the side of each is unpredictable: most of a swap partition's time
+/// went to mispredictions). Returns the sides' centroid boxes.
+fn partition_stable(
+    all: &mut [PrimRef],
+    n: usize,
+    n_left: usize,
+    rstart: usize,
+    left: impl Fn(Vec3A) -> bool,
+) -> (Aabb, Aabb) {
     thread_local! {
         static SCRATCH: std::cell::RefCell<Vec<PrimRef>> = const { std::cell::RefCell::new(Vec::new()) };
     }
     SCRATCH.with_borrow_mut(|tmp| {
         tmp.clear();
-        tmp.extend_from_slice(refs);
-        let (mut li, mut ri) = (0usize, n_left);
+        tmp.extend_from_slice(&all[..n]);
+        let (mut li, mut ri) = (0usize, rstart);
         let (mut lmin, mut lmax) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
         let (mut rmin, mut rmax) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
         for r in tmp.iter() {
@@ -2888,12 +3142,12 @@ fn partition_stable(refs: &mut [PrimRef], n_left: usize, left: impl Fn(Vec3A) ->
             rmin = rmin.min(Vec3A::select(k, Vec3A::INFINITY, c));
             rmax = rmax.max(Vec3A::select(k, Vec3A::NEG_INFINITY, c));
             let dst = if is_l { li } else { ri };
-            refs[dst] = *r;
+            all[dst] = *r;
             li += is_l as usize;
             ri += !is_l as usize;
         }
-        debug_assert_eq!((li, ri), (n_left, refs.len()));
-        (n_left, Aabb { min: lmin, max: lmax }, Aabb { min: rmin, max: rmax })
+        debug_assert_eq!((li, ri), (n_left, rstart + n - n_left));
+        (Aabb { min: lmin, max: lmax }, Aabb { min: rmin, max: rmax })
     })
 }
 
@@ -2907,7 +3161,7 @@ fn scan(refs: &[PrimRef]) -> (Aabb, Aabb) {
 
 fn split_at(refs: &[PrimRef], mid: usize) -> Split {
     let (l, r) = (scan(&refs[..mid]), scan(&refs[mid..]));
-    Split { mid, bounds: [l.0, r.0], cbounds: [l.1, r.1] }
+    Split { mid, rstart: mid, nr: refs.len() - mid, bounds: [l.0, r.0], cbounds: [l.1, r.1] }
 }
 
 /// Object-median split on the widest centroid axis (depth-limit fallback).
@@ -3237,6 +3491,104 @@ mod tests {
         assert!(assert_matches_brute(&bvh, &tris, &mut rng, 30_000) > 3000);
     }
 
+    /// Two clusters of small triangles far apart and long triangles across both: the object
+    /// split's sides overlap over the whole node, a plane between the clusters with the long
+    /// triangles cut in two costs far less.
+    fn clusters_and_bridges(rng: &mut Rng) -> Vec<[Vec3; 3]> {
+        let mut tris = Vec::new();
+        for k in 0..600 {
+            let x = if k % 2 == 0 { -9.5 } else { 9.5 };
+            let c = Vec3::new(x, 0.0, 0.0) + rng.vec(-0.5, 0.5);
+            tris.push([c + rng.vec(-0.1, 0.1), c + rng.vec(-0.1, 0.1), c + rng.vec(-0.1, 0.1)]);
+        }
+        for _ in 0..40 {
+            let (y, z) = (rng.range(-0.5, 0.5), rng.range(-0.5, 0.5));
+            let (a, b) = (Vec3::new(-10.0, y, z), Vec3::new(10.0, y + rng.range(-0.5, 0.5), z));
+            tris.push([a, b, b + rng.vec(-0.2, 0.2)]);
+        }
+        tris
+    }
+
+    #[test]
+    fn a_spatial_split_cuts_the_crossing_triangles_into_covering_pieces_within_the_room() {
+        let mut rng = Rng(4242);
+        let tris = clusters_and_bridges(&mut rng);
+        let n = tris.len();
+        let mut refs: Vec<PrimRef> = tris.iter().enumerate().map(|(i, t)| PrimRef::new(&verts(t), i as u32)).collect();
+        let (bounds, _) = scan(&refs);
+        let free = 50;
+        refs.resize(n + free, refs[0]);
+        let area_scale = 1.0 / (bounds.max - bounds.min).max_element();
+        let ctx = Ctx { area_scale, tris: &tris, spatial_area: SPATIAL_OVERLAP * bounds.half_area(area_scale) };
+        // The cheapest plane lies between the clusters, on x, and only planes whose extra
+        // references fit the room are taken: none with 30 free slots (all 40 long ones cross).
+        assert!(spatial_sweep(&refs[..n], &bounds, 30, &ctx).is_none());
+        let (_, axis, pos) = spatial_sweep(&refs[..n], &bounds, free, &ctx).expect("a plane");
+        assert!(axis == 0 && pos > -9.0 && pos < 9.0, "{axis} {pos}");
+        let sp = spatial_split(&mut refs, n, axis, pos, &ctx).expect("a split");
+        // The 40 long triangles cut in two, the right side inside the node's slice.
+        assert_eq!(sp.mid + sp.nr, n + 40, "mid {} nr {}", sp.mid, sp.nr);
+        assert!(sp.rstart >= sp.mid && sp.rstart + sp.nr <= refs.len());
+        let sides = [&refs[..sp.mid], &refs[sp.rstart..sp.rstart + sp.nr]];
+        // The clusters end up on opposite sides.
+        let side_of = |i: u32| sides.iter().position(|s| s.iter().any(|r| r.idx() == i)).unwrap();
+        assert_ne!(side_of(0), side_of(1));
+        // Each side's box is its references' box; every reference's box lies in its triangle's;
+        // the pieces of each triangle cover it (a lattice of points on it).
+        for (k, side) in sides.iter().enumerate() {
+            let (b, _) = scan(side);
+            assert_eq!((b.min, b.max), (sp.bounds[k].min, sp.bounds[k].max));
+        }
+        let all: Vec<&PrimRef> = sides.iter().flat_map(|s| s.iter()).collect();
+        for (i, t) in tris.iter().enumerate() {
+            let mine: Vec<&&PrimRef> = all.iter().filter(|r| r.idx() == i as u32).collect();
+            assert!(!mine.is_empty(), "triangle {i} lost");
+            let (tlo, thi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+            for r in &mine {
+                assert!(r.lo().cmpge(tlo.into()).all() && r.hi().cmple(thi.into()).all(), "triangle {i}");
+            }
+            for a in 0..=8u32 {
+                for b in 0..=8 - a {
+                    let (wa, wb) = (a as f32 / 8.0, b as f32 / 8.0);
+                    let p = Vec3A::from(t[0] * wa + t[1] * wb + t[2] * (1.0 - wa - wb));
+                    // f32 barycentric points round within a few ulps of the triangle.
+                    let eps = Vec3A::splat(1e-5);
+                    assert!(
+                        mine.iter().any(|r| (p + eps).cmpge(r.lo()).all() && (p - eps).cmple(r.hi()).all()),
+                        "triangle {i}: {p:?} in none of its pieces"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn spatially_split_trees_validate_and_match_brute_force() {
+        let mut rng = Rng(99);
+        let mut tris = Vec::new();
+        for _ in 0..4 {
+            tris.extend(clusters_and_bridges(&mut rng).into_iter().map(|t| t.map(|p| p * rng.range(0.5, 2.0))));
+        }
+        let bvh = Bvh::build(&tris);
+        bvh.validate().unwrap();
+        // The pre-split leaves these triangles alone (their boxes fit them): extra references are
+        // the spatial splits'.
+        let pre: u32 = presplit::plan(
+            &presplit::Grid::new(bvh.bounds.0, bvh.bounds.1),
+            tris.len(),
+            |i| {
+                let t = &tris[i];
+                (t[0].min(t[1]).min(t[2]).to_array(), t[0].max(t[1]).max(t[2]).to_array())
+            },
+            |i| verts(&tris[i]),
+        )
+        .iter()
+        .sum();
+        assert_eq!(pre, 0);
+        assert!(refs_stored(&bvh) > bvh.triangle_count() + 40, "no spatial splits");
+        assert!(assert_matches_brute(&bvh, &tris, &mut rng, 30_000) > 3000);
+    }
+
     #[test]
     fn bins3_matches_the_scalar_bin_of_nan_infinities_negatives_and_edges() {
         let special = [f32::NAN, -f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -0.0, 0.0, -1e-30, 1e-45];
@@ -3471,9 +3823,13 @@ mod tests {
                 .collect();
             let mut copy = refs.clone();
             let (bounds, cb) = scan(&refs);
-            let ctx = Ctx { area_scale: 1.0 / (bounds.max - bounds.min).max_element() };
-            let fast = split_node_with::<true>(&mut refs, &bounds, &cb, 0, &ctx);
-            let slow = split_node_with::<false>(&mut copy, &bounds, &cb, 0, &ctx);
+            let ctx = Ctx {
+                area_scale: 1.0 / (bounds.max - bounds.min).max_element(),
+                tris: &[],
+                spatial_area: f32::INFINITY,
+            };
+            let fast = split_node_with::<true>(&mut refs, n, &bounds, &cb, 0, &ctx);
+            let slow = split_node_with::<false>(&mut copy, n, &bounds, &cb, 0, &ctx);
             assert_eq!(fast.as_ref().map(|s| s.mid), slow.as_ref().map(|s| s.mid), "trial {trial}");
             by_bound += usize::from(small_leaf_by_bound(&copy, &bounds, ctx.area_scale));
             splits += usize::from(slow.is_some());

@@ -275,6 +275,53 @@ fn cut_poly(grid: &Grid, poly: &[[f64; 3]], bx: PieceBox, splits: u32, out: &mut
     cut_poly(grid, &sides[1].0, sides[1].1, rest - l, out);
 }
 
+/// The boxes of the two sides of the plane `x[axis] = c` of the part of the triangle `t` in
+/// the box `bx` (a reference to `t`, whose box holds that part): each side's box is the box of
+/// `t`'s own points on that side (its vertices there and its edges' crossings of the plane, in
+/// f64, rounded outwards) clamped to `bx` and, on `axis`, ending at the plane; `None` for a
+/// side the triangle does not reach within `bx`. Together they cover what `bx` covers of `t`:
+/// a point of `t` in `bx` on one side is a point of `t` on that side, so in that side's box.
+/// The spatial splits of the build ([`super::bvh`]) cut references with it.
+pub(super) fn split_at_plane(t: &[[f64; 3]; 3], bx: &PieceBox, axis: usize, c: f32) -> [Option<PieceBox>; 2] {
+    let cf = f64::from(c);
+    let mut side = [([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]); 2];
+    let grow = |b: &mut ([f64; 3], [f64; 3]), p: &[f64; 3]| {
+        for (a, &x) in p.iter().enumerate() {
+            b.0[a] = b.0[a].min(x);
+            b.1[a] = b.1[a].max(x);
+        }
+    };
+    for i in 0..3 {
+        let (p, q) = (&t[i], &t[(i + 1) % 3]);
+        if p[axis] <= cf {
+            grow(&mut side[0], p);
+        }
+        if p[axis] >= cf {
+            grow(&mut side[1], p);
+        }
+        if (p[axis] < cf && q[axis] > cf) || (p[axis] > cf && q[axis] < cf) {
+            let s = (cf - p[axis]) / (q[axis] - p[axis]);
+            let mut x: [f64; 3] = std::array::from_fn(|a| p[a] + (q[a] - p[a]) * s);
+            x[axis] = cf;
+            grow(&mut side[0], &x);
+            grow(&mut side[1], &x);
+        }
+    }
+    std::array::from_fn(|k| {
+        let (lo, hi) = side[k];
+        if lo[0] > hi[0] {
+            return None;
+        }
+        let mut b = to_f32(lo, hi, bx);
+        if k == 0 {
+            b.1[axis] = b.1[axis].min(c);
+        } else {
+            b.0[axis] = b.0[axis].max(c);
+        }
+        (0..3).all(|a| b.0[a] <= b.1[a]).then_some(b)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -337,6 +384,57 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn split_at_plane_sides_cover_the_triangle_s_part_in_the_box() {
+        let mut st = 11u64;
+        let (mut both, mut one) = (0, 0);
+        for case in 0..2000 {
+            let t: [[f32; 3]; 3] = std::array::from_fn(|_| std::array::from_fn(|_| 20.0 * rng(&mut st) - 10.0));
+            let tb = tri_box(&t);
+            // A box inside the triangle's (a reference to a piece of it), a plane across it.
+            let bx: PieceBox = {
+                let (a, b) = (rng(&mut st), rng(&mut st));
+                let lerp = |k: usize, f: f32| tb.0[k] + (tb.1[k] - tb.0[k]) * f;
+                (std::array::from_fn(|k| lerp(k, 0.4 * a)), std::array::from_fn(|k| lerp(k, 1.0 - 0.4 * b)))
+            };
+            let axis = case % 3;
+            let c = bx.0[axis] + (bx.1[axis] - bx.0[axis]) * rng(&mut st);
+            let tf = t.map(|p| p.map(f64::from));
+            let sides = split_at_plane(&tf, &bx, axis, c);
+            for (k, s) in sides.iter().enumerate() {
+                let Some((lo, hi)) = s else { continue };
+                assert!((0..3).all(|a| lo[a] >= bx.0[a] && hi[a] <= bx.1[a] && lo[a] <= hi[a]), "{case}");
+                assert!(if k == 0 { hi[axis] <= c } else { lo[axis] >= c }, "{case}");
+            }
+            match sides {
+                [Some(_), Some(_)] => both += 1,
+                [None, None] => {}
+                _ => one += 1,
+            }
+            // Every point of the triangle in the box lies in the box of its side.
+            for i in 0..=16u32 {
+                for j in 0..=16 - i {
+                    let (wa, wb) = (f64::from(i) / 16.0, f64::from(j) / 16.0);
+                    let p: [f64; 3] =
+                        std::array::from_fn(|k| wa * tf[0][k] + wb * tf[1][k] + (1.0 - wa - wb) * tf[2][k]);
+                    let inside = |(lo, hi): &PieceBox| {
+                        (0..3).all(|k| p[k] >= f64::from(lo[k]) - 1e-12 && p[k] <= f64::from(hi[k]) + 1e-12)
+                    };
+                    if !inside(&bx) {
+                        continue;
+                    }
+                    for (k, s) in sides.iter().enumerate() {
+                        let on_side = if k == 0 { p[axis] <= f64::from(c) } else { p[axis] >= f64::from(c) };
+                        if on_side {
+                            assert!(s.as_ref().is_some_and(inside), "case {case}: {p:?} not in side {k} {s:?}");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(both > 500 && one > 50, "both {both} one {one}");
     }
 
     #[test]
