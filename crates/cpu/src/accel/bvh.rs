@@ -849,7 +849,7 @@ impl Bvh {
         refs.resize(cap, refs[0]);
         let ctx = Ctx { area_scale, tris, spatial_area: SPATIAL_OVERLAP * bounds.half_area(area_scale) };
 
-        let (root, sub) = build_par(&mut refs, n, 0, &bounds, &cbounds, 0, &ctx);
+        let (root, sub) = build_par(&mut refs, &Span { n, base: 0, bounds, cb: cbounds, depth: 0 }, &ctx);
         let mut build_pairs = vec![[Node::EMPTY; 2]];
         let root = flatten(root, sub, &mut build_pairs);
 
@@ -2577,6 +2577,29 @@ struct Split {
     cbounds: [Aabb; 2],
 }
 
+/// A subtree to build: the `n` references at the front of its slice of the build's array
+/// (the rest of the slice: free room for the spatial splits' extra references), the slice's
+/// start `base` in that array, the references' box and centroid box, and the depth.
+struct Span {
+    n: usize,
+    base: usize,
+    bounds: Aabb,
+    cb: Aabb,
+    depth: u32,
+}
+
+impl Split {
+    /// The children of the split of `parent`: the left at the front of its slice, the right
+    /// from `rstart` on.
+    fn children(&self, parent: &Span) -> [Span; 2] {
+        let depth = parent.depth + 1;
+        [
+            Span { n: self.mid, base: parent.base, bounds: self.bounds[0], cb: self.cbounds[0], depth },
+            Span { n: self.nr, base: parent.base + self.rstart, bounds: self.bounds[1], cb: self.cbounds[1], depth },
+        ]
+    }
+}
+
 /// Nodes hanging below a node returned by [`build_par`].
 enum Sub {
     Leaf,
@@ -2586,32 +2609,21 @@ enum Sub {
     Par(Box<(Node, Sub, Node, Sub)>),
 }
 
-/// The subtree over the `n` references `refs[..n]` (the rest of `refs`: free room for the
-/// spatial splits' extra references), `refs[0]` at `base` of the build's array.
-fn build_par(
-    refs: &mut [PrimRef],
-    n: usize,
-    base: usize,
-    bounds: &Aabb,
-    cb: &Aabb,
-    depth: u32,
-    ctx: &Ctx,
-) -> (Node, Sub) {
-    if n < PAR_MIN {
+/// The subtree of `t` over `refs`, `t`'s slice.
+fn build_par(refs: &mut [PrimRef], t: &Span, ctx: &Ctx) -> (Node, Sub) {
+    if t.n < PAR_MIN {
         let mut out = Vec::new();
-        let node = build_serial(refs, n, base, bounds, cb, depth, ctx, &mut out);
+        let node = build_serial(refs, t, ctx, &mut out);
         let sub = if node.is_leaf() { Sub::Leaf } else { Sub::Serial(out) };
         return (node, sub);
     }
-    match split_node(refs, n, bounds, cb, depth, ctx) {
-        None => (Node::new(bounds, base as u32, n as u32), Sub::Leaf),
+    match split_node(refs, t, ctx) {
+        None => (Node::new(&t.bounds, t.base as u32, t.n as u32), Sub::Leaf),
         Some(s) => {
             let (l, r) = refs.split_at_mut(s.rstart);
-            let ((ln, ls), (rn, rs)) = rayon::join(
-                || build_par(l, s.mid, base, &s.bounds[0], &s.cbounds[0], depth + 1, ctx),
-                || build_par(r, s.nr, base + s.rstart, &s.bounds[1], &s.cbounds[1], depth + 1, ctx),
-            );
-            (Node::new(bounds, 0, 0), Sub::Par(Box::new((ln, ls, rn, rs))))
+            let [lt, rt] = s.children(t);
+            let ((ln, ls), (rn, rs)) = rayon::join(|| build_par(l, &lt, ctx), || build_par(r, &rt, ctx));
+            (Node::new(&t.bounds, 0, 0), Sub::Par(Box::new((ln, ls, rn, rs))))
         }
     }
 }
@@ -2619,27 +2631,18 @@ fn build_par(
 /// Depth-first build into `out`; returns the subtree root (which the caller
 /// places). Children pairs are pushed before their subtrees, so a pair is
 /// followed in memory by its left child's subtree.
-#[allow(clippy::too_many_arguments)]
-fn build_serial(
-    refs: &mut [PrimRef],
-    n: usize,
-    base: usize,
-    bounds: &Aabb,
-    cb: &Aabb,
-    depth: u32,
-    ctx: &Ctx,
-    out: &mut Vec<BuildPair>,
-) -> Node {
-    match split_node(refs, n, bounds, cb, depth, ctx) {
-        None => Node::new(bounds, base as u32, n as u32),
+fn build_serial(refs: &mut [PrimRef], t: &Span, ctx: &Ctx, out: &mut Vec<BuildPair>) -> Node {
+    match split_node(refs, t, ctx) {
+        None => Node::new(&t.bounds, t.base as u32, t.n as u32),
         Some(s) => {
             let p = out.len();
             out.push([Node::EMPTY; 2]);
             let (l, r) = refs.split_at_mut(s.rstart);
-            let ln = build_serial(l, s.mid, base, &s.bounds[0], &s.cbounds[0], depth + 1, ctx, out);
-            let rn = build_serial(r, s.nr, base + s.rstart, &s.bounds[1], &s.cbounds[1], depth + 1, ctx, out);
+            let [lt, rt] = s.children(t);
+            let ln = build_serial(l, &lt, ctx, out);
+            let rn = build_serial(r, &rt, ctx, out);
             out[p] = [ln, rn];
-            Node::new(bounds, p as u32, 0)
+            Node::new(&t.bounds, p as u32, 0)
         }
     }
 }
@@ -2711,22 +2714,16 @@ fn bins3(f: Vec3A) -> [usize; 3] {
 
 /// Chooses and performs a split, or returns `None` for a leaf.
 #[inline(always)]
-fn split_node(refs: &mut [PrimRef], n: usize, bounds: &Aabb, cb: &Aabb, depth: u32, ctx: &Ctx) -> Option<Split> {
-    split_node_with::<true>(refs, n, bounds, cb, depth, ctx)
+fn split_node(refs: &mut [PrimRef], t: &Span, ctx: &Ctx) -> Option<Split> {
+    split_node_with::<true>(refs, t, ctx)
 }
 
 /// [`split_node`]; `BOUND`: nodes of one block that a lower bound of every split's cost
 /// already makes leaves skip the bins (the same choice, see [`small_leaf_by_bound`]).
-/// The node's references are `all[..n]`; the rest of `all` is free room, which the children
+/// The node's references are `all[..t.n]`; the rest of `all` is free room, which the children
 /// share (and a spatial split's extra references take).
-fn split_node_with<const BOUND: bool>(
-    all: &mut [PrimRef],
-    n: usize,
-    bounds: &Aabb,
-    cb: &Aabb,
-    depth: u32,
-    ctx: &Ctx,
-) -> Option<Split> {
+fn split_node_with<const BOUND: bool>(all: &mut [PrimRef], t: &Span, ctx: &Ctx) -> Option<Split> {
+    let (n, bounds, cb, depth) = (t.n, &t.bounds, &t.cb, t.depth);
     let free = all.len() - n;
     let refs = &mut all[..n];
     if n <= 1 {
@@ -2885,12 +2882,10 @@ fn spread(all: &mut [PrimRef], mut s: Split) -> Split {
 fn spatial_sweep(refs: &[PrimRef], bounds: &Aabb, free: usize, ctx: &Ctx) -> Option<(f32, usize, f32)> {
     let s = ctx.area_scale;
     let n = refs.len();
-    let (bmin, bmax) = (bounds.min.to_array(), bounds.max.to_array());
-    let mut best: Option<(f32, usize, f32)> = None;
     let ext = (bounds.max - bounds.min).to_array();
-    let longest = (0..3).fold(0, |m, i| if ext[i] > ext[m] { i } else { m });
-    let (nb, axis) = (SPATIAL_BINS, longest);
-    let (lo, hi) = (bmin[axis], bmax[axis]);
+    let axis = (0..3).fold(0, |m, i| if ext[i] > ext[m] { i } else { m });
+    let (lo, hi) = (bounds.min.to_array()[axis], bounds.max.to_array()[axis]);
+    let nb = SPATIAL_BINS;
     let w = (hi - lo) / nb as f32;
     if !(w > 0.0) || !w.is_finite() {
         return None;
@@ -2930,16 +2925,28 @@ fn spatial_sweep(refs: &[PrimRef], bounds: &Aabb, free: usize, ctx: &Ctx) -> Opt
             }
         };
         let (rl, rh) = (rlo.to_array()[axis], rhi.to_array()[axis]);
+        // A slab's upper plane is the next one's lower plane: its crossings are taken once.
+        let (mut p0, mut at_p0) = (plane(b0).max(rl), Aabb::EMPTY);
+        crossings(p0, &mut at_p0);
         for (b, slab) in bins.iter_mut().enumerate().take(b1 + 1).skip(b0) {
-            let (p0, p1) = (plane(b).max(rl), plane(b + 1).min(rh));
-            let mut bx = Aabb::EMPTY;
+            let p1 = plane(b + 1).min(rh);
+            let mut at_p1 = Aabb::EMPTY;
+            crossings(p1, &mut at_p1);
+            let mut bx = at_p0.union(&at_p1);
             for (k, &a) in ta.iter().enumerate() {
                 if a >= p0 && a <= p1 {
                     bx.grow_point(t[k]);
                 }
             }
-            crossings(p0, &mut bx);
-            crossings(p1, &mut bx);
+            // The next slab's lower plane (the same plane unless this reference starts past it).
+            let next = plane(b + 1).max(rl);
+            if next == p1 {
+                at_p0 = at_p1;
+            } else {
+                at_p0 = Aabb::EMPTY;
+                crossings(next, &mut at_p0);
+            }
+            p0 = next;
             let c = Aabb { min: bx.min.max(rlo), max: bx.max.min(rhi) };
             if c.min.cmple(c.max).all() {
                 slab.grow(c.min, c.max);
@@ -2955,6 +2962,7 @@ fn spatial_sweep(refs: &[PrimRef], bounds: &Aabb, free: usize, ctx: &Ctx) -> Opt
         right_area[k] = acc.half_area(s);
         right_count[k] = cnt;
     }
+    let mut best: Option<(f32, usize, f32)> = None;
     let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
     for k in 1..nb {
         acc = acc.union(&bins[k - 1]);
@@ -3828,8 +3836,9 @@ mod tests {
                 tris: &[],
                 spatial_area: f32::INFINITY,
             };
-            let fast = split_node_with::<true>(&mut refs, n, &bounds, &cb, 0, &ctx);
-            let slow = split_node_with::<false>(&mut copy, n, &bounds, &cb, 0, &ctx);
+            let node = Span { n, base: 0, bounds, cb, depth: 0 };
+            let fast = split_node_with::<true>(&mut refs, &node, &ctx);
+            let slow = split_node_with::<false>(&mut copy, &node, &ctx);
             assert_eq!(fast.as_ref().map(|s| s.mid), slow.as_ref().map(|s| s.mid), "trial {trial}");
             by_bound += usize::from(small_leaf_by_bound(&copy, &bounds, ctx.area_scale));
             splits += usize::from(slow.is_some());

@@ -231,37 +231,15 @@ fn cut_poly(grid: &Grid, poly: &[[f64; 3]], bx: PieceBox, splits: u32, out: &mut
         out.push(bx);
         return;
     };
-    let cf = f64::from(c);
-    let (mut left, mut right) = (Vec::with_capacity(poly.len() + 1), Vec::with_capacity(poly.len() + 1));
-    for (i, p) in poly.iter().enumerate() {
-        let q = &poly[(i + 1) % poly.len()];
-        if p[axis] <= cf {
-            left.push(*p);
-        }
-        if p[axis] >= cf {
-            right.push(*p);
-        }
-        if (p[axis] < cf && q[axis] > cf) || (p[axis] > cf && q[axis] < cf) {
-            let s = (cf - p[axis]) / (q[axis] - p[axis]);
-            let mut x: [f64; 3] = std::array::from_fn(|a| p[a] + (q[a] - p[a]) * s);
-            x[axis] = cf;
-            left.push(x);
-            right.push(x);
-        }
-    }
+    let mut halves = [Vec::with_capacity(poly.len() + 1), Vec::with_capacity(poly.len() + 1)];
+    sides_of(poly, axis, c, |side, p| halves[side].push(p));
     let mut sides = Vec::with_capacity(2);
-    for (side, poly) in [(0, left), (1, right)] {
+    for (side, poly) in halves.into_iter().enumerate() {
         if poly.is_empty() {
             continue;
         }
         let (lo, hi) = bounds(&poly);
-        let mut b = to_f32(lo, hi, &bx);
-        // On the cut axis a piece ends exactly at the plane.
-        if side == 0 {
-            b.1[axis] = b.1[axis].min(c);
-        } else {
-            b.0[axis] = b.0[axis].max(c);
-        }
+        let b = side_box(lo, hi, &bx, axis, c, side);
         sides.push((poly, b, half_area(b.0.map(f64::from), b.1.map(f64::from))));
     }
     if sides.len() < 2 {
@@ -283,43 +261,57 @@ fn cut_poly(grid: &Grid, poly: &[[f64; 3]], bx: PieceBox, splits: u32, out: &mut
 /// a point of `t` in `bx` on one side is a point of `t` on that side, so in that side's box.
 /// The spatial splits of the build ([`super::bvh`]) cut references with it.
 pub(super) fn split_at_plane(t: &[[f64; 3]; 3], bx: &PieceBox, axis: usize, c: f32) -> [Option<PieceBox>; 2] {
-    let cf = f64::from(c);
     let mut side = [([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]); 2];
-    let grow = |b: &mut ([f64; 3], [f64; 3]), p: &[f64; 3]| {
+    sides_of(t, axis, c, |k, p| {
+        let b = &mut side[k];
         for (a, &x) in p.iter().enumerate() {
             b.0[a] = b.0[a].min(x);
             b.1[a] = b.1[a].max(x);
         }
-    };
-    for i in 0..3 {
-        let (p, q) = (&t[i], &t[(i + 1) % 3]);
-        if p[axis] <= cf {
-            grow(&mut side[0], p);
-        }
-        if p[axis] >= cf {
-            grow(&mut side[1], p);
-        }
-        if (p[axis] < cf && q[axis] > cf) || (p[axis] > cf && q[axis] < cf) {
-            let s = (cf - p[axis]) / (q[axis] - p[axis]);
-            let mut x: [f64; 3] = std::array::from_fn(|a| p[a] + (q[a] - p[a]) * s);
-            x[axis] = cf;
-            grow(&mut side[0], &x);
-            grow(&mut side[1], &x);
-        }
-    }
+    });
     std::array::from_fn(|k| {
         let (lo, hi) = side[k];
         if lo[0] > hi[0] {
             return None;
         }
-        let mut b = to_f32(lo, hi, bx);
-        if k == 0 {
-            b.1[axis] = b.1[axis].min(c);
-        } else {
-            b.0[axis] = b.0[axis].max(c);
-        }
+        let b = side_box(lo, hi, bx, axis, c, k);
         (0..3).all(|a| b.0[a] <= b.1[a]).then_some(b)
     })
+}
+
+/// The points of the polygon `poly` on each side of the plane `x[axis] = c`, in its order:
+/// `f(0, p)` for its vertices at or below the plane, `f(1, p)` for those at or above, and both
+/// for its edges' crossings of the plane (computed in f64, exactly on the plane on `axis`).
+fn sides_of(poly: &[[f64; 3]], axis: usize, c: f32, mut f: impl FnMut(usize, [f64; 3])) {
+    let cf = f64::from(c);
+    for (i, p) in poly.iter().enumerate() {
+        let q = &poly[(i + 1) % poly.len()];
+        if p[axis] <= cf {
+            f(0, *p);
+        }
+        if p[axis] >= cf {
+            f(1, *p);
+        }
+        if (p[axis] < cf && q[axis] > cf) || (p[axis] > cf && q[axis] < cf) {
+            let s = (cf - p[axis]) / (q[axis] - p[axis]);
+            let mut x: [f64; 3] = std::array::from_fn(|a| p[a] + (q[a] - p[a]) * s);
+            x[axis] = cf;
+            f(0, x);
+            f(1, x);
+        }
+    }
+}
+
+/// The box `lo, hi` of one side's points (`side` 0: below the plane `x[axis] = c`, 1: above)
+/// rounded outwards to f32 and clamped to `bx`; on the cut axis it ends exactly at the plane.
+fn side_box(lo: [f64; 3], hi: [f64; 3], bx: &PieceBox, axis: usize, c: f32, side: usize) -> PieceBox {
+    let mut b = to_f32(lo, hi, bx);
+    if side == 0 {
+        b.1[axis] = b.1[axis].min(c);
+    } else {
+        b.0[axis] = b.0[axis].max(c);
+    }
+    b
 }
 
 #[cfg(test)]
