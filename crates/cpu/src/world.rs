@@ -311,13 +311,14 @@ impl World {
                 hits.set(i, &q.hit(t[i], Vec3::new(pt[0][i], pt[1][i], pt[2][i])));
             }
         }
-        if !self.planes.is_empty() {
-            for i in 0..rays.len {
-                let mut h = None;
-                self.closest_plane(rays.origin(i), rays.dir(i), t_min, &mut t_hi[i], &mut h);
-                if let Some(h) = h {
-                    hits.set(i, &h);
-                }
+        for pl in &self.planes {
+            let mut m = plane_all(pl, &rays, &t_hi, &mut t);
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                t_hi[i] = t[i];
+                let p = rays.origin(i) + rays.dir(i) * t[i];
+                hits.set(i, &pl.hit(t[i], p));
             }
         }
         rays.t_max = t_hi;
@@ -370,19 +371,21 @@ impl World {
     #[inline(always)]
     fn occluded_lanes_with<const COHERENT: bool>(&self, rays: &RayPacket, active: u32) -> u32 {
         let mut blocked = 0u32;
-        if !(self.spheres.is_empty() && self.planes.is_empty()) {
+        if !self.spheres.is_empty() {
             let mut m = active;
             while m != 0 {
                 let i = m.trailing_zeros() as usize;
                 m &= m - 1;
-                let (o, d, lo, hi) = (rays.origin(i), rays.dir(i), rays.t_min[i], rays.t_max[i]);
-                let hit = self.sphere_blocks(o, d, lo, hi) || self.plane_blocks(o, d, lo, hi);
+                let hit = self.sphere_blocks(rays.origin(i), rays.dir(i), rays.t_min[i], rays.t_max[i]);
                 blocked |= u32::from(hit) << i;
             }
         }
         let (mut t, mut pt) = ([0.0f32; PACKET], [[0.0f32; PACKET]; 3]);
         for q in &self.quads {
             blocked |= quad_all(q, rays, &rays.t_max, &mut t, &mut pt);
+        }
+        for pl in &self.planes {
+            blocked |= plane_all(pl, rays, &rays.t_max, &mut t);
         }
         blocked &= active;
         if blocked == active {
@@ -732,6 +735,37 @@ fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]
         m |= u32::from(h) << j;
     }
     m & if p.len == 0 { 0 } else { u32::MAX >> (32 - p.len) }
+}
+
+/// The lanes of `p` whose ray meets the plane `pl` with `t_min < t < t_hi` (bit `i`; lanes past
+/// `p.len` never), and their `t`, by exactly `closest_plane`'s and `plane_blocks`' operations
+/// lane by lane (glam's dot written out in its order; where the denominator is zero the
+/// quotient is computed but the lane is not taken, as the scalar test takes no quotient).
+#[inline(always)]
+fn plane_all(pl: &Plane, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]) -> u32 {
+    let (n, c) = (pl.normal, pl.point);
+    let mut hit = [false; PACKET];
+    let lanes = p.len.div_ceil(8).min(PACKET / 8) * 8;
+    for j in 0..lanes {
+        let d = [p.dir[0][j], p.dir[1][j], p.dir[2][j]];
+        let denom = (d[0] * n.x + d[1] * n.y) + d[2] * n.z;
+        let to_point = [c.x - p.org[0][j], c.y - p.org[1][j], c.z - p.org[2][j]];
+        t[j] = ((to_point[0] * n.x + to_point[1] * n.y) + to_point[2] * n.z) / denom;
+        hit[j] = denom != 0.0 && t[j] > p.t_min[j] && t[j] < t_hi[j];
+    }
+    let mut m = 0u32;
+    for (j, &h) in hit.iter().enumerate() {
+        m |= u32::from(h) << j;
+    }
+    m & if p.len == 0 { 0 } else { u32::MAX >> (32 - p.len) }
+}
+
+impl Plane {
+    /// The surface record of a hit at `t`, point `p`.
+    #[inline(always)]
+    fn hit(&self, t: f32, p: Vec3) -> Hit {
+        Hit { t, p, ng: self.normal, ns: self.normal, material: self.material, light: NO_LIGHT }
+    }
 }
 
 impl Quad {
