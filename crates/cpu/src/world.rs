@@ -339,10 +339,23 @@ impl World {
                 }
             }
         }
+        // `triangle_hit` lane by lane up to the shading normal's interpolation; its
+        // normalisation and turn towards `ng` then for all lanes at once (ray by ray, a square
+        // root and a division each took a tenth of Sponza's camera-ray time).
+        let mut tri_lanes = 0u32;
         for (i, h) in tri.iter().enumerate() {
             if let Some(h) = h {
-                hits.set(i, &self.triangle_hit(h));
+                let v = &self.tris[h.prim as usize];
+                let s = &self.tri_shading[h.prim as usize];
+                let w = 1.0 - h.u - h.v;
+                let n = s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v;
+                let p = v[0] * w + v[1] * h.u + v[2] * h.v;
+                hits.set(i, &Hit { t: h.t, p, ng: s.ng, ns: n, material: s.material, light: s.light });
+                tri_lanes |= 1 << i;
             }
+        }
+        if tri_lanes != 0 {
+            turn_normals(hits, tri_lanes);
         }
     }
 
@@ -735,6 +748,36 @@ fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]
         m |= u32::from(h) << j;
     }
     m & if p.len == 0 { 0 } else { u32::MAX >> (32 - p.len) }
+}
+
+/// The shading normals `hits.ns` of the lanes in `lanes` (interpolated, not yet unit)
+/// normalised and turned to the side of `hits.ng` exactly as [`World::triangle_hit`] does
+/// (`normalize_or_zero`, `ng` where that is zero, negated where it faces away from `ng`), all
+/// lanes at once; the other lanes keep theirs.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // lanes of several arrays in step
+fn turn_normals(hits: &mut HitLanes, lanes: u32) {
+    for j in 0..PACKET {
+        let (x, y, z) = (hits.ns[0][j], hits.ns[1][j], hits.ns[2][j]);
+        let (gx, gy, gz) = (hits.ng[0][j], hits.ng[1][j], hits.ng[2][j]);
+        // glam's `length_recip` and `normalize_or_zero`, written out in its order.
+        let rcp = 1.0 / ((x * x + y * y) + z * z).sqrt();
+        let unit = rcp.is_finite() && rcp > 0.0;
+        let (a, b, c) = if unit { (x * rcp, y * rcp, z * rcp) } else { (0.0, 0.0, 0.0) };
+        let zero = a == 0.0 && b == 0.0 && c == 0.0;
+        let back = (a * gx + b * gy) + c * gz < 0.0;
+        let n = if zero {
+            (gx, gy, gz)
+        } else if back {
+            (-a, -b, -c)
+        } else {
+            (a, b, c)
+        };
+        let take = lanes >> j & 1 != 0;
+        hits.ns[0][j] = if take { n.0 } else { x };
+        hits.ns[1][j] = if take { n.1 } else { y };
+        hits.ns[2][j] = if take { n.2 } else { z };
+    }
 }
 
 /// The lanes of `p` whose ray meets the plane `pl` with `t_min < t < t_hi` (bit `i`; lanes past

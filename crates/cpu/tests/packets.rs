@@ -118,10 +118,28 @@ fn packets_equal_one_ray_at_a_time_with_shadows_off_and_with_ambient_occlusion()
 
 /// `World::intersect_lanes` holds, lane by lane, exactly the hit `World::intersect` finds for
 /// that ray alone (every field's bits), and no hit where it finds none: blocks of camera rays
-/// over the mesh scene (triangles, a quad, a sphere) and the built-in scenes.
+/// over the mesh scene (triangles, a quad, a sphere, a plane), the same with its mesh flat
+/// (no vertex normals: the shading normal is the geometric one) and flipped (the vertex
+/// normals face away from the geometric normal and are turned), and the built-in scenes.
 #[test]
 fn lane_hits_equal_one_ray_at_a_time() {
-    let mut scenes = vec![("mesh".to_string(), mesh_scene(Convention::Physical))];
+    let mesh = mesh_scene(Convention::Physical);
+    let with_mesh = |f: &dyn Fn(&mut Object)| {
+        let mut s = mesh.clone();
+        for o in &mut s.objects {
+            if matches!(o.shape, Shape::Mesh(_)) {
+                f(o);
+            }
+        }
+        s
+    };
+    let flat = with_mesh(&|o| {
+        if let Shape::Mesh(m) = &mut o.shape {
+            std::sync::Arc::make_mut(m).normals.clear();
+        }
+    });
+    let flipped = with_mesh(&|o| o.flip = true);
+    let mut scenes = vec![("mesh".to_string(), mesh), ("flat mesh".to_string(), flat), ("flipped mesh".to_string(), flipped)];
     for name in illum_core::demo::names() {
         let mut s = illum_core::demo::load(name).unwrap();
         (s.render.width, s.render.height) = (64, 48);
