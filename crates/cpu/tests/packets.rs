@@ -139,7 +139,8 @@ fn lane_hits_equal_one_ray_at_a_time() {
         }
     });
     let flipped = with_mesh(&|o| o.flip = true);
-    let mut scenes = vec![("mesh".to_string(), mesh), ("flat mesh".to_string(), flat), ("flipped mesh".to_string(), flipped)];
+    let mut scenes =
+        vec![("mesh".to_string(), mesh), ("flat mesh".to_string(), flat), ("flipped mesh".to_string(), flipped)];
     for name in illum_core::demo::names() {
         let mut s = illum_core::demo::load(name).unwrap();
         (s.render.width, s.render.height) = (64, 48);
