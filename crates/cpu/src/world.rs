@@ -317,8 +317,7 @@ impl World {
                 let i = m.trailing_zeros() as usize;
                 m &= m - 1;
                 t_hi[i] = t[i];
-                let p = rays.origin(i) + rays.dir(i) * t[i];
-                hits.set(i, &pl.hit(t[i], p));
+                hits.set(i, &pl.hit(t[i], rays.origin(i) + rays.dir(i) * t[i]));
             }
         }
         rays.t_max = t_hi;
@@ -345,12 +344,7 @@ impl World {
         let mut tri_lanes = 0u32;
         for (i, h) in tri.iter().enumerate() {
             if let Some(h) = h {
-                let v = &self.tris[h.prim as usize];
-                let s = &self.tri_shading[h.prim as usize];
-                let w = 1.0 - h.u - h.v;
-                let n = s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v;
-                let p = v[0] * w + v[1] * h.u + v[2] * h.v;
-                hits.set(i, &Hit { t: h.t, p, ng: s.ng, ns: n, material: s.material, light: s.light });
+                hits.set(i, &self.triangle_record(h));
                 tri_lanes |= 1 << i;
             }
         }
@@ -448,8 +442,7 @@ impl World {
                 let t = (pl.point - origin).dot(pl.normal) / denom;
                 if t > t_min && t < *best_t {
                     *best_t = t;
-                    let p = origin + dir * t;
-                    *hit = Some(Hit { t, p, ng: pl.normal, ns: pl.normal, material: pl.material, light: NO_LIGHT });
+                    *hit = Some(pl.hit(t, origin + dir * t));
                 }
             }
         }
@@ -458,20 +451,28 @@ impl World {
     /// The surface record of a BVH hit.
     #[inline(always)]
     fn triangle_hit(&self, h: &TriHit) -> Hit {
-        let v = &self.tris[h.prim as usize];
-        let s = &self.tri_shading[h.prim as usize];
-        let ng = s.ng;
-        let w = 1.0 - h.u - h.v;
-        let ns = (s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v).normalize_or_zero();
-        let ns = if ns == Vec3::ZERO {
-            ng
-        } else if ns.dot(ng) < 0.0 {
+        let mut hit = self.triangle_record(h);
+        let ns = hit.ns.normalize_or_zero();
+        hit.ns = if ns == Vec3::ZERO {
+            hit.ng
+        } else if ns.dot(hit.ng) < 0.0 {
             -ns
         } else {
             ns
         };
+        hit
+    }
+
+    /// [`World::triangle_hit`] up to the shading normal, which is left interpolated (not unit,
+    /// not yet turned towards `ng`).
+    #[inline(always)]
+    fn triangle_record(&self, h: &TriHit) -> Hit {
+        let v = &self.tris[h.prim as usize];
+        let s = &self.tri_shading[h.prim as usize];
+        let w = 1.0 - h.u - h.v;
+        let ns = s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v;
         let p = v[0] * w + v[1] * h.u + v[2] * h.v;
-        Hit { t: h.t, p, ng, ns, material: s.material, light: s.light }
+        Hit { t: h.t, p, ng: s.ng, ns, material: s.material, light: s.light }
     }
 
     /// Whether anything lies on the ray with t in (t_min, t_max); `dir` must be unit length.
@@ -709,22 +710,10 @@ fn intersect_sphere(c: Vec3, r: f32, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -
 #[allow(clippy::needless_range_loop)] // lanes of several arrays in step
 fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET], pt: &mut [[f32; PACKET]; 3]) -> u32 {
     let (n, c, e1, e2) = (q.n_scaled, q.corner, q.edge1, q.edge2);
-    let mut hit = [false; PACKET];
-    // Whole groups of eight lanes up to the packet's length (later ones are masked off).
-    let lanes = p.len.div_ceil(8).min(PACKET / 8) * 8;
     // The plane first: where no lane meets it within its interval (shadow rays leaving the
     // quad itself), nothing more is computed.
-    let mut any = false;
-    for j in 0..lanes {
-        let o = [p.org[0][j], p.org[1][j], p.org[2][j]];
-        let d = [p.dir[0][j], p.dir[1][j], p.dir[2][j]];
-        let denom = (d[0] * n.x + d[1] * n.y) + d[2] * n.z;
-        let to_corner = [c.x - o[0], c.y - o[1], c.z - o[2]];
-        t[j] = ((to_corner[0] * n.x + to_corner[1] * n.y) + to_corner[2] * n.z) / denom;
-        hit[j] = denom != 0.0 && t[j] > p.t_min[j] && t[j] < t_hi[j];
-        any |= hit[j];
-    }
-    if !any {
+    let (mut hit, lanes) = plane_lanes(n, c, p, t_hi, t);
+    if !hit[..lanes].contains(&true) {
         return 0;
     }
     for j in 0..lanes {
@@ -743,11 +732,7 @@ fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]
             pt[a][j] = x[a];
         }
     }
-    let mut m = 0u32;
-    for (j, &h) in hit.iter().enumerate() {
-        m |= u32::from(h) << j;
-    }
-    m & if p.len == 0 { 0 } else { u32::MAX >> (32 - p.len) }
+    lane_mask(&hit, p.len)
 }
 
 /// The shading normals `hits.ns` of the lanes in `lanes` (interpolated, not yet unit)
@@ -782,25 +767,45 @@ fn turn_normals(hits: &mut HitLanes, lanes: u32) {
 
 /// The lanes of `p` whose ray meets the plane `pl` with `t_min < t < t_hi` (bit `i`; lanes past
 /// `p.len` never), and their `t`, by exactly `closest_plane`'s and `plane_blocks`' operations
-/// lane by lane (glam's dot written out in its order; where the denominator is zero the
-/// quotient is computed but the lane is not taken, as the scalar test takes no quotient).
+/// lane by lane ([`plane_lanes`]).
 #[inline(always)]
 fn plane_all(pl: &Plane, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]) -> u32 {
-    let (n, c) = (pl.normal, pl.point);
+    lane_mask(&plane_lanes(pl.normal, pl.point, p, t_hi, t).0, p.len)
+}
+
+/// The plane through `c` with normal `n` (any length) against every lane of `p`: each lane's
+/// `t = ((c − o)·n) / (d·n)` (glam's dot written out in its order) and whether
+/// `t_min < t < t_hi` with `d·n ≠ 0` (where it is zero the quotient is computed but the lane is
+/// not taken, as the scalar tests take no quotient). Whole groups of eight lanes up to the
+/// packet's length are computed (the second value); later ones are false.
+#[inline(always)]
+fn plane_lanes(
+    n: Vec3,
+    c: Vec3,
+    p: &RayPacket,
+    t_hi: &[f32; PACKET],
+    t: &mut [f32; PACKET],
+) -> ([bool; PACKET], usize) {
     let mut hit = [false; PACKET];
     let lanes = p.len.div_ceil(8).min(PACKET / 8) * 8;
     for j in 0..lanes {
         let d = [p.dir[0][j], p.dir[1][j], p.dir[2][j]];
         let denom = (d[0] * n.x + d[1] * n.y) + d[2] * n.z;
-        let to_point = [c.x - p.org[0][j], c.y - p.org[1][j], c.z - p.org[2][j]];
-        t[j] = ((to_point[0] * n.x + to_point[1] * n.y) + to_point[2] * n.z) / denom;
+        let to_c = [c.x - p.org[0][j], c.y - p.org[1][j], c.z - p.org[2][j]];
+        t[j] = ((to_c[0] * n.x + to_c[1] * n.y) + to_c[2] * n.z) / denom;
         hit[j] = denom != 0.0 && t[j] > p.t_min[j] && t[j] < t_hi[j];
     }
+    (hit, lanes)
+}
+
+/// Bit `j` for each true `hit[j]` below `len`.
+#[inline(always)]
+fn lane_mask(hit: &[bool; PACKET], len: usize) -> u32 {
     let mut m = 0u32;
     for (j, &h) in hit.iter().enumerate() {
         m |= u32::from(h) << j;
     }
-    m & if p.len == 0 { 0 } else { u32::MAX >> (32 - p.len) }
+    m & if len == 0 { 0 } else { u32::MAX >> (32 - len) }
 }
 
 impl Plane {
