@@ -10,7 +10,10 @@ use illum_cpu::bench::{self, BenchOptions};
 #[command(after_help = "Rays per second are measured over whole frames of the scene's own rays: one primary ray per \
 pixel centre, one shadow ray per primary hit and light facing it, 16 cosine-distributed AO rays per primary hit \
 (length ambient.occlusion_distance, or 1 when unlimited). Each figure is the median of --runs timed runs after a \
-warm-up. obvhs (CWBVH) traces the same rays as a baseline; the ratio illum/obvhs is printed.\n\nillum runs on the widest instruction set the CPU has (baseline, avx2 or avx512; the report names it). ILLUM_SIMD=avx2 (or baseline) caps it, for every command: each renders the same bits.\n\nExamples:\n  \
+warm-up. obvhs (CWBVH) traces the same rays as a baseline; the ratio illum/obvhs is printed. Built with \
+--features embree-baseline, Embree 3 does too, its frames timed in turn with illum's, round by round: the \
+illum/Embree ratio of each round, median over the rounds (JSON: embree_paired), is steadier on a machine whose \
+speed drifts than the ratio of two figures timed one after the other.\n\nillum runs on the widest instruction set the CPU has (baseline, avx2 or avx512; the report names it). ILLUM_SIMD=avx2 (or baseline) caps it, for every command: each renders the same bits.\n\nExamples:\n  \
 illum bench                          # scenes/bench-bunny.toml, all cores\n  illum bench --threads 1 --json\n  \
 illum bench --scene scenes/bench-sponza.toml\n  illum bench --threads 1 --split     # rays entering the mesh's box vs passing it")]
 pub struct Args {
@@ -85,6 +88,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 );
             }
         }
+        if let Some([p, s_, a]) = r.embree_paired {
+            s += &format!(", \"embree_paired\": {{\"primary\": {:.4}, \"shadow\": {:.4}, \"ao\": {:.4}}}", p, s_, a);
+        }
         if let Some(sp) = &r.split {
             let t = |t: &bench::Throughput| {
                 format!(
@@ -147,6 +153,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         r.render_s, scene.render.width, scene.render.height, scene.render.samples
     );
     println!("  (ratios are illum/baseline: for build seconds lower is better, for rays/s higher is better)");
+    if let Some([p, s, a]) = r.embree_paired {
+        println!(
+            "  illum/embree timed frame by frame in turn ({} rounds, median of each round's ratio): primary {p:.2}, shadow {s:.2}, AO {a:.2}",
+            opts.runs.max(5)
+        );
+    }
     if let Some(sp) = &r.split {
         println!("  rays entering the mesh's box / passing it by (Mrays/s; primary one ray at a time):");
         println!(

@@ -76,6 +76,10 @@ pub struct BenchReport {
     /// illum's AO rays one at a time.
     pub ao_single_mrays: f64,
     pub threads: usize,
+    /// illum/Embree rate ratios with the two timed frame by frame in turn (`paired`), for
+    /// primary, shadow and AO rays: steadier than `illum` over `embree`, whose figures are
+    /// timed one after the other (feature `embree-baseline`).
+    pub embree_paired: Option<[f64; 3]>,
     /// The instruction set illum's rays and frame ran on ([`crate::accel::Isa::best`]).
     pub isa: crate::accel::Isa,
     pub rays: (usize, usize, usize),
@@ -116,6 +120,39 @@ pub(crate) fn time(runs: usize, mut f: impl FnMut() -> usize) -> f64 {
             })
             .collect(),
     )
+}
+
+/// `a` and `b` timed in turn, `runs` rounds, in an order drawn afresh each round (a fixed-seed
+/// generator); each timed call comes right after an untimed one of its own, so that it finds
+/// the caches as a run of its own calls leaves them (as [`time`] measures), not as the other
+/// side left them. Returns the median seconds of each, and the median over the rounds of `b`'s
+/// time over `a`'s in that round — `a`'s rate over `b`'s. On a machine whose speed drifts (a
+/// shared VM), the two sides of a round see the same phase, so that ratio is steadier than the
+/// ratio of two medians taken one after the other.
+pub(crate) fn paired(runs: usize, mut a: impl FnMut() -> usize, mut b: impl FnMut() -> usize) -> (f64, f64, f64) {
+    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+    let (mut ta, mut tb, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..runs {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let a_first = seed >> 63 == 0;
+        let one = |f: &mut dyn FnMut() -> usize| {
+            std::hint::black_box(f());
+            let t = Instant::now();
+            std::hint::black_box(f());
+            t.elapsed().as_secs_f64()
+        };
+        let (x, y) = if a_first {
+            let x = one(&mut a);
+            (x, one(&mut b))
+        } else {
+            let y = one(&mut b);
+            (one(&mut a), y)
+        };
+        ta.push(x);
+        tb.push(y);
+        ratio.push(y / x);
+    }
+    (median(ta), median(tb), median(ratio))
 }
 
 /// The rays of one frame: primary, and the shadow and AO rays spawned at primary hits.
@@ -404,7 +441,8 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             };
             #[cfg(feature = "embree-baseline")]
             let embree = |p: &[BenchRay], s: &[BenchRay], a: &[BenchRay]| {
-                opts.baseline.then(|| crate::bench_embree::measure(&scene_triangles(scene), p, s, a, runs, threads))
+                opts.baseline
+                    .then(|| crate::bench_embree::measure(&scene_triangles(scene), p, s, a, runs, threads, None).0)
             };
             #[cfg(not(feature = "embree-baseline"))]
             let embree = |_: &[BenchRay], _: &[BenchRay], _: &[BenchRay]| None;
@@ -463,12 +501,31 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             }
         });
 
+        // Embree's rays are timed in turn with illum's, frame by frame (`paired`).
         #[cfg(feature = "embree-baseline")]
-        let embree = opts
-            .baseline
-            .then(|| crate::bench_embree::measure(&scene_triangles(scene), &primary, &shadow, &ao, runs, threads));
+        let (embree, embree_paired) = {
+            let illum_rays = |kind: usize| match kind {
+                0 => closest_packets(&primary),
+                1 => any_packets(&shadow, &shadow_chunks, true),
+                _ => any_packets(&ao, &ao_chunks, false),
+            };
+            match opts.baseline.then(|| {
+                crate::bench_embree::measure(
+                    &scene_triangles(scene),
+                    &primary,
+                    &shadow,
+                    &ao,
+                    runs,
+                    threads,
+                    Some(&illum_rays),
+                )
+            }) {
+                Some((e, p)) => (Some(e), p),
+                None => (None, None),
+            }
+        };
         #[cfg(not(feature = "embree-baseline"))]
-        let embree = None;
+        let (embree, embree_paired) = (None, None);
         Ok(BenchReport {
             triangles: mesh_tris.len(),
             bvh_bytes_per_tri: bvh.bytes() as f64 / n_tri as f64,
@@ -481,6 +538,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             shadow_single_mrays,
             ao_single_mrays,
             threads,
+            embree_paired,
             isa: crate::accel::Isa::best(),
             rays: (primary.len(), shadow.len(), ao.len()),
             split,
@@ -543,6 +601,31 @@ pub fn displaced_sphere_scene(triangles: usize) -> Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn paired_calls_each_side_twice_a_round_in_both_orders() {
+        // Each round: an untimed and a timed call of each side, the sides' order drawn.
+        let log = std::cell::RefCell::new(Vec::new());
+        let (ta, tb, r) = paired(
+            9,
+            || {
+                log.borrow_mut().push('a');
+                1
+            },
+            || {
+                log.borrow_mut().push('b');
+                2
+            },
+        );
+        let log = log.into_inner();
+        assert_eq!(log.len(), 9 * 4);
+        for round in log.chunks(4) {
+            assert!(round == ['a', 'a', 'b', 'b'] || round == ['b', 'b', 'a', 'a'], "{round:?}");
+        }
+        assert!(log.chunks(4).any(|c| c[0] == 'a') && log.chunks(4).any(|c| c[0] == 'b'), "{log:?}");
+        // Calls this short may time as 0 s, so the ratio may be 0/0.
+        assert!(ta >= 0.0 && tb >= 0.0 && !(r < 0.0), "{ta} {tb} {r}");
+    }
 
     #[test]
     fn split_classes_partition_the_rays_and_every_mesh_hit_enters_the_box() {

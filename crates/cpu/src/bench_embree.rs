@@ -8,7 +8,7 @@ use embree::{Device, Geometry, IntersectContext, Ray, RayHit, Scene, TriangleMes
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::bench::{mrays, time, BenchRay, Throughput};
+use crate::bench::{mrays, paired, time, BenchRay, Throughput};
 
 const CHUNK: usize = 1024; // rays per stream call and per rayon task
 
@@ -62,7 +62,9 @@ impl Drop for Pin {
 }
 
 /// Build time (median of `runs`, Embree's own TBB threads confined to `threads` cores, see
-/// [`Pin`]) and throughput on the three ray sets (traced on the calling rayon pool).
+/// [`Pin`]) and throughput on the three ray sets (traced on the calling rayon pool). With
+/// `illum` (illum's frame of ray kind 0 primary, 1 shadow, 2 AO), each kind's frames are timed
+/// in turn with illum's ([`paired`]), and the illum/Embree rate ratios come back too.
 pub fn measure(
     tris: &[[Vec3; 3]],
     primary: &[BenchRay],
@@ -70,7 +72,8 @@ pub fn measure(
     ao: &[BenchRay],
     runs: usize,
     threads: usize,
-) -> Throughput {
+    illum: Option<&(dyn Fn(usize) -> usize + Sync)>,
+) -> (Throughput, Option<[f64; 3]>) {
     let pin = Pin::first_cpus(threads);
     let device = Device::new();
     let make_mesh = || {
@@ -125,10 +128,26 @@ pub fn measure(
             })
             .sum::<usize>()
     };
-    Throughput {
+    let Some(illum) = illum else {
+        let t = Throughput {
+            build_s,
+            primary_mrays: mrays(primary.len(), time(runs, || closest(primary))),
+            shadow_mrays: mrays(shadow.len(), time(runs, || any(shadow, true))),
+            ao_mrays: mrays(ao.len(), time(runs, || any(ao, false))),
+        };
+        return (t, None);
+    };
+    // Embree's TBB workers spin for a while after its builds, on the cores illum's frames
+    // use: let them go to sleep first.
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let (_, p_s, p_r) = paired(runs, || illum(0), || closest(primary));
+    let (_, s_s, s_r) = paired(runs, || illum(1), || any(shadow, true));
+    let (_, a_s, a_r) = paired(runs, || illum(2), || any(ao, false));
+    let t = Throughput {
         build_s,
-        primary_mrays: mrays(primary.len(), time(runs, || closest(primary))),
-        shadow_mrays: mrays(shadow.len(), time(runs, || any(shadow, true))),
-        ao_mrays: mrays(ao.len(), time(runs, || any(ao, false))),
-    }
+        primary_mrays: mrays(primary.len(), p_s),
+        shadow_mrays: mrays(shadow.len(), s_s),
+        ao_mrays: mrays(ao.len(), a_s),
+    };
+    (t, Some([p_r, s_r, a_r]))
 }
