@@ -88,8 +88,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 );
             }
         }
-        if let Some([p, s_, a]) = r.embree_paired {
-            s += &format!(", \"embree_paired\": {{\"primary\": {:.4}, \"shadow\": {:.4}, \"ao\": {:.4}}}", p, s_, a);
+        s += &format!(", \"primary_hits_only_mrays\": {:.3}", r.primary_hits_only_mrays);
+        if let Some([p, s_, a, h]) = r.embree_paired {
+            s += &format!(
+                ", \"embree_paired\": {{\"primary\": {:.4}, \"shadow\": {:.4}, \"ao\": {:.4}, \"primary_hits_only\": {:.4}}}",
+                p, s_, a, h
+            );
         }
         if let Some(sp) = &r.split {
             let t = |t: &bench::Throughput| {
@@ -138,6 +142,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         r.primary_single_mrays,
         illum_cpu::accel::PACKET
     );
+    println!(
+        "  {:<16} {:>10.3} (packets, distances alone: no hit point, normal or material, as Embree's query)",
+        "primary, t only", r.primary_hits_only_mrays
+    );
     row("shadow Mrays/s", |t| t.shadow_mrays);
     println!(
         "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays to one light together)",
@@ -153,9 +161,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         r.render_s, scene.render.width, scene.render.height, scene.render.samples
     );
     println!("  (ratios are illum/baseline: for build seconds lower is better, for rays/s higher is better)");
-    if let Some([p, s, a]) = r.embree_paired {
+    if let Some([p, s, a, h]) = r.embree_paired {
         println!(
-            "  illum/embree timed frame by frame in turn ({} rounds, median of each round's ratio): primary {p:.2}, shadow {s:.2}, AO {a:.2}",
+            "  illum/embree timed frame by frame in turn ({} rounds, median of each round's ratio): primary {p:.2} \
+             (distances alone {h:.2}), shadow {s:.2}, AO {a:.2}",
             opts.runs.max(5)
         );
     }

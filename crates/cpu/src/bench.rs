@@ -77,9 +77,14 @@ pub struct BenchReport {
     pub ao_single_mrays: f64,
     pub threads: usize,
     /// illum/Embree rate ratios with the two timed frame by frame in turn (`paired`), for
-    /// primary, shadow and AO rays: steadier than `illum` over `embree`, whose figures are
-    /// timed one after the other (feature `embree-baseline`).
-    pub embree_paired: Option<[f64; 3]>,
+    /// primary, shadow and AO rays, and primary rays with illum's distances alone
+    /// (`primary_hits_only_mrays`, what Embree's query returns): steadier than `illum` over
+    /// `embree`, whose figures are timed one after the other (feature `embree-baseline`).
+    pub embree_paired: Option<[f64; 4]>,
+    /// illum's primary rays in packets, their distances alone ([`World::distances_lanes`]):
+    /// without the shading records (hit point, interpolated normal, material) that
+    /// `illum.primary_mrays` includes and Embree's figure does not.
+    pub primary_hits_only_mrays: f64,
     /// The instruction set illum's rays and frame ran on ([`crate::accel::Isa::best`]).
     pub isa: crate::accel::Isa,
     pub rays: (usize, usize, usize),
@@ -229,12 +234,13 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
 }
 
 /// The hits of `rays` cast in packets of [`crate::accel::PACKET`] from their first ray's
-/// origin with [`World::intersect_lanes`], compiled as the trace engine compiles its call
-/// (inside its AVX2 block shading where the CPU has AVX2), so that the figure is the
-/// renderer's own.
-fn primary_packets(world: &World, rays: &[BenchRay]) -> usize {
+/// origin with [`World::intersect_lanes`] (`records`: the renderer's query) or
+/// [`World::distances_lanes`] (the distances alone, as Embree's query returns them), compiled
+/// as the trace engine compiles its call (inside its AVX2 block shading where the CPU has
+/// AVX2), so that the figure is the renderer's own.
+fn primary_packets(world: &World, rays: &[BenchRay], records: bool) -> usize {
     #[inline(always)]
-    fn cast(world: &World, rays: &[BenchRay]) -> usize {
+    fn cast(world: &World, rays: &[BenchRay], records: bool) -> usize {
         let mut hits = 0;
         let mut out = crate::world::HitLanes::default();
         let mut dirs = [Vec3::ZERO; crate::accel::PACKET];
@@ -242,7 +248,11 @@ fn primary_packets(world: &World, rays: &[BenchRay]) -> usize {
             for (d, r) in dirs.iter_mut().zip(p) {
                 *d = r.dir;
             }
-            world.intersect_lanes(p[0].origin, &dirs[..p.len()], 0.0, f32::INFINITY, &mut out);
+            if records {
+                world.intersect_lanes(p[0].origin, &dirs[..p.len()], 0.0, f32::INFINITY, &mut out);
+            } else {
+                world.distances_lanes(p[0].origin, &dirs[..p.len()], 0.0, f32::INFINITY, &mut out);
+            }
             hits += out.hit.count_ones() as usize;
         }
         hits
@@ -252,23 +262,23 @@ fn primary_packets(world: &World, rays: &[BenchRay]) -> usize {
         /// # Safety
         /// The CPU must support AVX2.
         #[target_feature(enable = "avx2")]
-        unsafe fn avx2(world: &World, rays: &[BenchRay]) -> usize {
-            cast(world, rays)
+        unsafe fn avx2(world: &World, rays: &[BenchRay], records: bool) -> usize {
+            cast(world, rays, records)
         }
         /// # Safety
         /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
         #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
-        unsafe fn avx512(world: &World, rays: &[BenchRay]) -> usize {
-            cast(world, rays)
+        unsafe fn avx512(world: &World, rays: &[BenchRay], records: bool) -> usize {
+            cast(world, rays, records)
         }
         match crate::accel::Isa::best() {
             // SAFETY: `Isa::best` names only what the CPU has.
-            crate::accel::Isa::Avx512 => return unsafe { avx512(world, rays) },
-            crate::accel::Isa::Avx2 => return unsafe { avx2(world, rays) },
+            crate::accel::Isa::Avx512 => return unsafe { avx512(world, rays, records) },
+            crate::accel::Isa::Avx2 => return unsafe { avx2(world, rays, records) },
             crate::accel::Isa::Baseline => {}
         }
     }
-    cast(world, rays)
+    cast(world, rays, records)
 }
 
 /// The occluded rays of `rays` cast in their packets (runs of one `packet` id, at most
@@ -390,7 +400,9 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
         };
         // Runs of PACKET rays from one origin (every primary ray starts at the camera).
         let closest_packets =
-            |rays: &[BenchRay]| rays.par_chunks(CHUNK).map(|c| primary_packets(&world, c)).sum::<usize>();
+            |rays: &[BenchRay]| rays.par_chunks(CHUNK).map(|c| primary_packets(&world, c, true)).sum::<usize>();
+        let distance_packets =
+            |rays: &[BenchRay]| rays.par_chunks(CHUNK).map(|c| primary_packets(&world, c, false)).sum::<usize>();
         // Shadow and AO rays in their packets (runs of one `packet` id, at most PACKET rays),
         // as the frame casts them; chunks for the threads start at packet boundaries.
         let chunks = |rays: &[BenchRay]| -> Vec<std::ops::Range<usize>> {
@@ -409,6 +421,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             chunks.par_iter().map(|c| occluded_packets(&world, &rays[c.clone()], coherent)).sum::<usize>()
         };
         let primary_single_mrays = mrays(primary.len(), time(runs, || closest(&primary)));
+        let primary_hits_only_mrays = mrays(primary.len(), time(runs, || distance_packets(&primary)));
         let shadow_single_mrays = mrays(shadow.len(), time(runs, || any(&shadow)));
         let ao_single_mrays = mrays(ao.len(), time(runs, || any(&ao)));
         let illum = Throughput {
@@ -507,7 +520,8 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             let illum_rays = |kind: usize| match kind {
                 0 => closest_packets(&primary),
                 1 => any_packets(&shadow, &shadow_chunks, true),
-                _ => any_packets(&ao, &ao_chunks, false),
+                2 => any_packets(&ao, &ao_chunks, false),
+                _ => distance_packets(&primary),
             };
             match opts.baseline.then(|| {
                 crate::bench_embree::measure(
@@ -539,6 +553,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             ao_single_mrays,
             threads,
             embree_paired,
+            primary_hits_only_mrays,
             isa: crate::accel::Isa::best(),
             rays: (primary.len(), shadow.len(), ao.len()),
             split,

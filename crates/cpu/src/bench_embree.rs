@@ -63,8 +63,9 @@ impl Drop for Pin {
 
 /// Build time (median of `runs`, Embree's own TBB threads confined to `threads` cores, see
 /// [`Pin`]) and throughput on the three ray sets (traced on the calling rayon pool). With
-/// `illum` (illum's frame of ray kind 0 primary, 1 shadow, 2 AO), each kind's frames are timed
-/// in turn with illum's ([`paired`]), and the illum/Embree rate ratios come back too.
+/// `illum` (illum's frame of ray kind 0 primary, 1 shadow, 2 AO, 3 primary with distances
+/// alone), each kind's frames are timed in turn with illum's ([`paired`]), and the illum/Embree
+/// rate ratios come back too (kind 3 against Embree's primary rays again).
 pub fn measure(
     tris: &[[Vec3; 3]],
     primary: &[BenchRay],
@@ -73,7 +74,7 @@ pub fn measure(
     runs: usize,
     threads: usize,
     illum: Option<&(dyn Fn(usize) -> usize + Sync)>,
-) -> (Throughput, Option<[f64; 3]>) {
+) -> (Throughput, Option<[f64; 4]>) {
     let pin = Pin::first_cpus(threads);
     let device = Device::new();
     let make_mesh = || {
@@ -143,11 +144,12 @@ pub fn measure(
     let (_, p_s, p_r) = paired(runs, || illum(0), || closest(primary));
     let (_, s_s, s_r) = paired(runs, || illum(1), || any(shadow, true));
     let (_, a_s, a_r) = paired(runs, || illum(2), || any(ao, false));
+    let (_, _, h_r) = paired(runs, || illum(3), || closest(primary));
     let t = Throughput {
         build_s,
         primary_mrays: mrays(primary.len(), p_s),
         shadow_mrays: mrays(shadow.len(), s_s),
         ao_mrays: mrays(ao.len(), a_s),
     };
-    (t, Some([p_r, s_r, a_r]))
+    (t, Some([p_r, s_r, a_r, h_r]))
 }

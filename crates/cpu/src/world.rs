@@ -279,9 +279,29 @@ impl World {
     /// lane `i` holds exactly the fields of `intersect(origin, dirs[i], t_min, t_max)`'s hit,
     /// where bit `i` of `hits.hit` is set. For an engine that shades a block's hits lane by
     /// lane.
-    #[allow(clippy::needless_range_loop)] // lanes indexed in step with the ray packet's
     #[inline(always)]
     pub fn intersect_lanes(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, hits: &mut HitLanes) {
+        self.lanes_with::<true>(origin, dirs, t_min, t_max, hits)
+    }
+
+    /// [`World::intersect_lanes`] without the hits' records: only `hits.hit` and `hits.t` are
+    /// written (the same bits), the other fields are left as they were. A depth query; and
+    /// what Embree's closest-hit query returns, for a like-for-like comparison (`illum bench`).
+    #[inline(always)]
+    pub fn distances_lanes(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, hits: &mut HitLanes) {
+        self.lanes_with::<false>(origin, dirs, t_min, t_max, hits)
+    }
+
+    #[allow(clippy::needless_range_loop)] // lanes indexed in step with the ray packet's
+    #[inline(always)]
+    fn lanes_with<const RECORDS: bool>(
+        &self,
+        origin: Vec3,
+        dirs: &[Vec3],
+        t_min: f32,
+        t_max: f32,
+        hits: &mut HitLanes,
+    ) {
         assert!(dirs.len() <= PACKET, "World::intersect_lanes");
         let mut rays = RayPacket::default();
         for (i, d) in dirs.iter().enumerate() {
@@ -296,8 +316,10 @@ impl World {
             for i in 0..rays.len {
                 let mut h = None;
                 self.closest_sphere(rays.origin(i), rays.dir(i), t_min, &mut t_hi[i], &mut h);
-                if let Some(h) = h {
-                    hits.set(i, &h);
+                match h {
+                    Some(h) if RECORDS => hits.set(i, &h),
+                    Some(h) => (hits.t[i], hits.hit) = (h.t, hits.hit | 1 << i),
+                    None => {}
                 }
             }
         }
@@ -308,7 +330,11 @@ impl World {
                 let i = m.trailing_zeros() as usize;
                 m &= m - 1;
                 t_hi[i] = t[i];
-                hits.set(i, &q.hit(t[i], Vec3::new(pt[0][i], pt[1][i], pt[2][i])));
+                if RECORDS {
+                    hits.set(i, &q.hit(t[i], Vec3::new(pt[0][i], pt[1][i], pt[2][i])));
+                } else {
+                    (hits.t[i], hits.hit) = (t[i], hits.hit | 1 << i);
+                }
             }
         }
         for pl in &self.planes {
@@ -317,12 +343,24 @@ impl World {
                 let i = m.trailing_zeros() as usize;
                 m &= m - 1;
                 t_hi[i] = t[i];
-                hits.set(i, &pl.hit(t[i], rays.origin(i) + rays.dir(i) * t[i]));
+                if RECORDS {
+                    hits.set(i, &pl.hit(t[i], rays.origin(i) + rays.dir(i) * t[i]));
+                } else {
+                    (hits.t[i], hits.hit) = (t[i], hits.hit | 1 << i);
+                }
             }
         }
         rays.t_max = t_hi;
         let mut tri = [None; PACKET];
         self.bvh.intersect_rays(&rays, &mut tri);
+        if !RECORDS {
+            for (i, h) in tri.iter().enumerate() {
+                if let Some(h) = h {
+                    (hits.t[i], hits.hit) = (h.t, hits.hit | 1 << i);
+                }
+            }
+            return;
+        }
         // The hits' shading records and vertices requested all at once before any is read:
         // they lie in mesh order, mostly not in cache, and the records below would otherwise
         // wait for them a few at a time.

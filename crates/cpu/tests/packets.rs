@@ -158,6 +158,19 @@ fn lane_hits_equal_one_ray_at_a_time() {
         for (b, block) in dirs.chunks(illum_cpu::accel::PACKET - (dirs.len() / 7) % 5).enumerate() {
             let mut lanes = illum_cpu::world::HitLanes::default();
             world.intersect_lanes(frame.origin, block, 0.0, f32::INFINITY, &mut lanes);
+            // The distances alone: the same mask and bits, nothing else written.
+            let mut bare = illum_cpu::world::HitLanes::default();
+            world.distances_lanes(frame.origin, block, 0.0, f32::INFINITY, &mut bare);
+            assert_eq!(bare.hit, lanes.hit, "{name}: block {b}");
+            for i in (0..block.len()).filter(|i| lanes.hit >> i & 1 != 0) {
+                assert_eq!(bare.t[i].to_bits(), lanes.t[i].to_bits(), "{name}: block {b} lane {i}");
+            }
+            let untouched = illum_cpu::world::HitLanes::default();
+            assert!(
+                (bare.p, bare.ng, bare.ns, bare.material, bare.light)
+                    == (untouched.p, untouched.ng, untouched.ns, untouched.material, untouched.light),
+                "{name}: block {b}: distances_lanes wrote a record"
+            );
             for (i, d) in block.iter().enumerate() {
                 let one = world.intersect(frame.origin, *d, 0.0, f32::INFINITY);
                 assert_eq!(lanes.hit >> i & 1 != 0, one.is_some(), "{name}: block {b} lane {i}");
