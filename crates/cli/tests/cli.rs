@@ -120,6 +120,32 @@ fn render_writes_png_and_exr_and_prints_one_summary_line() {
 }
 
 #[test]
+fn bench_json_has_the_documented_keys() {
+    // A tiny scene (a sphere and a mesh-free frame): the keys scripts compare runs by.
+    let dir = tmpdir("bench");
+    std::fs::write(dir.join("s.toml"), BASE).unwrap();
+    let out = illum(&["bench", "--scene", "s.toml", "--threads", "1", "--runs", "5", "--json", "--no-baseline"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"));
+    for key in [
+        "triangles",
+        "build_s",
+        "bvh_bytes_per_tri",
+        "primary_mrays",
+        "shadow_mrays",
+        "ao_mrays",
+        "render_s",
+        "threads",
+        "primary_hits_only_mrays",
+    ] {
+        assert!(v.get(key).is_some_and(|x| x.is_number()), "{key} missing or not a number: {text}");
+    }
+    assert_eq!(v["threads"], 1, "{text}");
+    assert!(v["primary_mrays"].as_f64().unwrap() > 0.0 && v["render_s"].as_f64().unwrap() > 0.0, "{text}");
+}
+
+#[test]
 fn default_render_is_the_spheres_demo_to_illum_png() {
     let dir = tmpdir("default");
     let out = illum(&["render", "--width", "64", "--height", "36", "--samples", "1"], &dir);
