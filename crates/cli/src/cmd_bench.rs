@@ -129,13 +129,18 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let cell = |x: Option<f64>| x.map(|x| format!("{x:>10.3}")).unwrap_or_else(|| format!("{:>10}", "—"));
     let ratio = |a: f64, b: Option<f64>| b.map(|b| format!("{:>8.2}", a / b)).unwrap_or_else(|| format!("{:>8}", "—"));
     println!("  {:<16} {:>10} {:>10} {:>8} {:>10} {:>8}", "", "illum", "obvhs", "ratio", "embree", "ratio");
-    let row = |name: &str, f: fn(&illum_cpu::bench::Throughput) -> f64| {
+    // The Embree ratio of a ray row is the paired one where there is one (the last line).
+    let row = |name: &str, f: fn(&illum_cpu::bench::Throughput) -> f64, paired: Option<usize>| {
         let a = f(&r.illum);
         let (o, e) = (r.obvhs.as_ref().map(f), r.embree.as_ref().map(f));
-        println!("  {name:<16} {a:>10.3} {} {} {} {}", cell(o), ratio(a, o), cell(e), ratio(a, e));
+        let er = match (paired, r.embree_paired) {
+            (Some(k), Some(p)) => format!("{:>8.2}", p[k]),
+            _ => ratio(a, e),
+        };
+        println!("  {name:<16} {a:>10.3} {} {} {} {er}", cell(o), ratio(a, o), cell(e));
     };
-    row("build (s)", |t| t.build_s);
-    row("primary Mrays/s", |t| t.primary_mrays);
+    row("build (s)", |t| t.build_s, None);
+    row("primary Mrays/s", |t| t.primary_mrays, Some(0));
     println!(
         "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays together, up to {})",
         "primary, 1 ray",
@@ -146,12 +151,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "  {:<16} {:>10.3} (packets, distances alone: no hit point, normal or material, as Embree's query)",
         "primary, t only", r.primary_hits_only_mrays
     );
-    row("shadow Mrays/s", |t| t.shadow_mrays);
+    row("shadow Mrays/s", |t| t.shadow_mrays, Some(1));
     println!(
         "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays to one light together)",
         "shadow, 1 ray", r.shadow_single_mrays
     );
-    row("AO Mrays/s", |t| t.ao_mrays);
+    row("AO Mrays/s", |t| t.ao_mrays, Some(2));
     println!(
         "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays of one octant together)",
         "AO, 1 ray", r.ao_single_mrays
@@ -163,8 +168,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     println!("  (ratios are illum/baseline: for build seconds lower is better, for rays/s higher is better)");
     if let Some([p, s, a, h]) = r.embree_paired {
         println!(
-            "  illum/embree timed frame by frame in turn ({} rounds, median of each round's ratio): primary {p:.2} \
-             (distances alone {h:.2}), shadow {s:.2}, AO {a:.2}",
+            "  illum/embree rays timed frame by frame in turn ({} rounds, median of each round's ratio; the \
+             ratio column above): primary {p:.2} (distances alone {h:.2}), shadow {s:.2}, AO {a:.2}",
             opts.runs.max(5)
         );
     }

@@ -129,12 +129,12 @@ pub(crate) fn time(runs: usize, mut f: impl FnMut() -> usize) -> f64 {
 
 /// `a` and `b` timed in turn, `runs` rounds, in an order drawn afresh each round (a fixed-seed
 /// generator); each timed call comes right after an untimed one of its own, so that it finds
-/// the caches as a run of its own calls leaves them (as [`time`] measures), not as the other
-/// side left them. Returns the median seconds of each, and the median over the rounds of `b`'s
+/// the caches as a run of its own calls leaves them (as the separate figures find them), not
+/// as the other side left them. Returns the median seconds of each, and the median over the rounds of `b`'s
 /// time over `a`'s in that round — `a`'s rate over `b`'s. On a machine whose speed drifts (a
 /// shared VM), the two sides of a round see the same phase, so that ratio is steadier than the
 /// ratio of two medians taken one after the other.
-pub(crate) fn paired(runs: usize, mut a: impl FnMut() -> usize, mut b: impl FnMut() -> usize) -> (f64, f64, f64) {
+pub fn paired(runs: usize, mut a: impl FnMut() -> usize, mut b: impl FnMut() -> usize) -> (f64, f64, f64) {
     let mut seed = 0x9E37_79B9_7F4A_7C15u64;
     let (mut ta, mut tb, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..runs {
