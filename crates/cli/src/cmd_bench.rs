@@ -26,7 +26,7 @@ pub struct Args {
     /// Timed runs per figure (the median is reported; at least 5)
     #[arg(long, default_value_t = 5)]
     runs: usize,
-    /// Skip the obvhs baseline
+    /// Skip the baselines (obvhs, and Embree where built with --features embree-baseline)
     #[arg(long)]
     no_baseline: bool,
     /// Measure a procedurally displaced sphere of about this many triangles instead of a scene
