@@ -89,10 +89,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             }
         }
         s += &format!(", \"primary_hits_only_mrays\": {:.3}", r.primary_hits_only_mrays);
-        if let Some([p, s_, a, h]) = r.embree_paired {
+        if let Some(p) = r.embree_paired {
             s += &format!(
                 ", \"embree_paired\": {{\"primary\": {:.4}, \"shadow\": {:.4}, \"ao\": {:.4}, \"primary_hits_only\": {:.4}}}",
-                p, s_, a, h
+                p.primary, p.shadow, p.ao, p.primary_hits_only
             );
         }
         if let Some(sp) = &r.split {
@@ -130,17 +130,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let ratio = |a: f64, b: Option<f64>| b.map(|b| format!("{:>8.2}", a / b)).unwrap_or_else(|| format!("{:>8}", "—"));
     println!("  {:<16} {:>10} {:>10} {:>8} {:>10} {:>8}", "", "illum", "obvhs", "ratio", "embree", "ratio");
     // The Embree ratio of a ray row is the paired one where there is one (the last line).
-    let row = |name: &str, f: fn(&illum_cpu::bench::Throughput) -> f64, paired: Option<usize>| {
+    let row = |name: &str, f: fn(&bench::Throughput) -> f64, paired: Option<fn(&bench::Paired) -> f64>| {
         let a = f(&r.illum);
         let (o, e) = (r.obvhs.as_ref().map(f), r.embree.as_ref().map(f));
-        let er = match (paired, r.embree_paired) {
-            (Some(k), Some(p)) => format!("{:>8.2}", p[k]),
+        let er = match (paired, &r.embree_paired) {
+            (Some(g), Some(p)) => format!("{:>8.2}", g(p)),
             _ => ratio(a, e),
         };
         println!("  {name:<16} {a:>10.3} {} {} {} {er}", cell(o), ratio(a, o), cell(e));
     };
     row("build (s)", |t| t.build_s, None);
-    row("primary Mrays/s", |t| t.primary_mrays, Some(0));
+    row("primary Mrays/s", |t| t.primary_mrays, Some(|p| p.primary));
     println!(
         "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays together, up to {})",
         "primary, 1 ray",
@@ -151,12 +151,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "  {:<16} {:>10.3} (packets, distances alone: no hit point, normal or material, as Embree's query)",
         "primary, t only", r.primary_hits_only_mrays
     );
-    row("shadow Mrays/s", |t| t.shadow_mrays, Some(1));
+    row("shadow Mrays/s", |t| t.shadow_mrays, Some(|p| p.shadow));
     println!(
         "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays to one light together)",
         "shadow, 1 ray", r.shadow_single_mrays
     );
-    row("AO Mrays/s", |t| t.ao_mrays, Some(2));
+    row("AO Mrays/s", |t| t.ao_mrays, Some(|p| p.ao));
     println!(
         "  {:<16} {:>10.3} (single rays; the row above: a pixel block's rays of one octant together)",
         "AO, 1 ray", r.ao_single_mrays
@@ -166,11 +166,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         r.render_s, scene.render.width, scene.render.height, scene.render.samples
     );
     println!("  (ratios are illum/baseline: for build seconds lower is better, for rays/s higher is better)");
-    if let Some([p, s, a, h]) = r.embree_paired {
+    if let Some(p) = r.embree_paired {
         println!(
             "  illum/embree rays timed frame by frame in turn ({} rounds, median of each round's ratio; the \
-             ratio column above): primary {p:.2} (distances alone {h:.2}), shadow {s:.2}, AO {a:.2}",
-            opts.runs.max(5)
+             ratio column above): primary {:.2} (distances alone {:.2}), shadow {:.2}, AO {:.2}",
+            opts.runs.max(5),
+            p.primary,
+            p.primary_hits_only,
+            p.shadow,
+            p.ao
         );
     }
     if let Some(sp) = &r.split {

@@ -76,11 +76,10 @@ pub struct BenchReport {
     /// illum's AO rays one at a time.
     pub ao_single_mrays: f64,
     pub threads: usize,
-    /// illum/Embree rate ratios with the two timed frame by frame in turn (`paired`), for
-    /// primary, shadow and AO rays, and primary rays with illum's distances alone
-    /// (`primary_hits_only_mrays`, what Embree's query returns): steadier than `illum` over
-    /// `embree`, whose figures are timed one after the other (feature `embree-baseline`).
-    pub embree_paired: Option<[f64; 4]>,
+    /// illum/Embree rate ratios with the two timed frame by frame in turn ([`paired`]):
+    /// steadier than `illum` over `embree`, whose figures are timed one after the other
+    /// (feature `embree-baseline`).
+    pub embree_paired: Option<Paired>,
     /// illum's primary rays in packets, their distances alone ([`World::distances_lanes`]):
     /// without the shading records (hit point, interpolated normal, material) that
     /// `illum.primary_mrays` includes and Embree's figure does not.
@@ -89,6 +88,25 @@ pub struct BenchReport {
     pub isa: crate::accel::Isa,
     pub rays: (usize, usize, usize),
     pub split: Option<Split>,
+}
+
+/// illum/Embree rate ratios of [`paired`] frames, per kind of ray.
+#[derive(Debug, Clone, Copy)]
+pub struct Paired {
+    pub primary: f64,
+    pub shadow: f64,
+    pub ao: f64,
+    /// illum's primary rays with their distances alone (`primary_hits_only_mrays`, what
+    /// Embree's query returns) against Embree's primary rays.
+    pub primary_hits_only: f64,
+}
+
+/// illum's frames of each kind of ray, for [`paired`] timing beside a baseline's.
+pub struct Frames<'a> {
+    pub primary: &'a dyn Fn() -> usize,
+    pub shadow: &'a dyn Fn() -> usize,
+    pub ao: &'a dyn Fn() -> usize,
+    pub primary_hits_only: &'a dyn Fn() -> usize,
 }
 
 /// The frame's rays in two classes, each timed on its own: those that *enter* the bounding box
@@ -130,10 +148,10 @@ pub(crate) fn time(runs: usize, mut f: impl FnMut() -> usize) -> f64 {
 /// `a` and `b` timed in turn, `runs` rounds, in an order drawn afresh each round (a fixed-seed
 /// generator); each timed call comes right after an untimed one of its own, so that it finds
 /// the caches as a run of its own calls leaves them (as the separate figures find them), not
-/// as the other side left them. Returns the median seconds of each, and the median over the rounds of `b`'s
-/// time over `a`'s in that round — `a`'s rate over `b`'s. On a machine whose speed drifts (a
-/// shared VM), the two sides of a round see the same phase, so that ratio is steadier than the
-/// ratio of two medians taken one after the other.
+/// as the other side left them. Returns the median seconds of each, and the median over the
+/// rounds of `b`'s time over `a`'s in that round — `a`'s rate over `b`'s. On a machine whose
+/// speed drifts (a shared VM), the two sides of a round see the same phase, so that ratio is
+/// steadier than the ratio of two medians taken one after the other.
 pub fn paired(runs: usize, mut a: impl FnMut() -> usize, mut b: impl FnMut() -> usize) -> (f64, f64, f64) {
     let mut seed = 0x9E37_79B9_7F4A_7C15u64;
     let (mut ta, mut tb, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
@@ -517,11 +535,11 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
         // Embree's rays are timed in turn with illum's, frame by frame (`paired`).
         #[cfg(feature = "embree-baseline")]
         let (embree, embree_paired) = {
-            let illum_rays = |kind: usize| match kind {
-                0 => closest_packets(&primary),
-                1 => any_packets(&shadow, &shadow_chunks, true),
-                2 => any_packets(&ao, &ao_chunks, false),
-                _ => distance_packets(&primary),
+            let frames = Frames {
+                primary: &|| closest_packets(&primary),
+                shadow: &|| any_packets(&shadow, &shadow_chunks, true),
+                ao: &|| any_packets(&ao, &ao_chunks, false),
+                primary_hits_only: &|| distance_packets(&primary),
             };
             match opts.baseline.then(|| {
                 crate::bench_embree::measure(
@@ -531,7 +549,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                     &ao,
                     runs,
                     threads,
-                    Some(&illum_rays),
+                    Some(&frames),
                 )
             }) {
                 Some((e, p)) => (Some(e), p),

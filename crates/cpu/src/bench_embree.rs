@@ -8,7 +8,7 @@ use embree::{Device, Geometry, IntersectContext, Ray, RayHit, Scene, TriangleMes
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::bench::{mrays, paired, time, BenchRay, Throughput};
+use crate::bench::{mrays, paired, time, BenchRay, Frames, Paired, Throughput};
 
 const CHUNK: usize = 1024; // rays per stream call and per rayon task
 
@@ -63,9 +63,9 @@ impl Drop for Pin {
 
 /// Build time (median of `runs`, Embree's own TBB threads confined to `threads` cores, see
 /// [`Pin`]) and throughput on the three ray sets (traced on the calling rayon pool). With
-/// `illum` (illum's frame of ray kind 0 primary, 1 shadow, 2 AO, 3 primary with distances
-/// alone), each kind's frames are timed in turn with illum's ([`paired`]), and the illum/Embree
-/// rate ratios come back too (kind 3 against Embree's primary rays again).
+/// illum's frames, Embree's frames of each kind are timed in turn with illum's ([`paired`]),
+/// and the illum/Embree rate ratios come back too (illum's primary rays with distances alone
+/// against Embree's primary rays again).
 pub fn measure(
     tris: &[[Vec3; 3]],
     primary: &[BenchRay],
@@ -73,8 +73,8 @@ pub fn measure(
     ao: &[BenchRay],
     runs: usize,
     threads: usize,
-    illum: Option<&(dyn Fn(usize) -> usize + Sync)>,
-) -> (Throughput, Option<[f64; 4]>) {
+    illum: Option<&Frames>,
+) -> (Throughput, Option<Paired>) {
     let pin = Pin::first_cpus(threads);
     let device = Device::new();
     let make_mesh = || {
@@ -141,15 +141,15 @@ pub fn measure(
     // Embree's TBB workers spin for a while after its builds, on the cores illum's frames
     // use: let them go to sleep first.
     std::thread::sleep(std::time::Duration::from_millis(300));
-    let (_, p_s, p_r) = paired(runs, || illum(0), || closest(primary));
-    let (_, s_s, s_r) = paired(runs, || illum(1), || any(shadow, true));
-    let (_, a_s, a_r) = paired(runs, || illum(2), || any(ao, false));
-    let (_, _, h_r) = paired(runs, || illum(3), || closest(primary));
+    let (_, p_s, p_r) = paired(runs, illum.primary, || closest(primary));
+    let (_, s_s, s_r) = paired(runs, illum.shadow, || any(shadow, true));
+    let (_, a_s, a_r) = paired(runs, illum.ao, || any(ao, false));
+    let (_, _, h_r) = paired(runs, illum.primary_hits_only, || closest(primary));
     let t = Throughput {
         build_s,
         primary_mrays: mrays(primary.len(), p_s),
         shadow_mrays: mrays(shadow.len(), s_s),
         ao_mrays: mrays(ao.len(), a_s),
     };
-    (t, Some([p_r, s_r, a_r, h_r]))
+    (t, Some(Paired { primary: p_r, shadow: s_r, ao: a_r, primary_hits_only: h_r }))
 }

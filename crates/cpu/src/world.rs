@@ -86,12 +86,18 @@ impl HitLanes {
     /// Lane `i` := `h`.
     #[inline(always)]
     fn set(&mut self, i: usize, h: &Hit) {
-        self.hit |= 1 << i;
-        self.t[i] = h.t;
+        self.set_t(i, h.t);
         for a in 0..3 {
             (self.p[a][i], self.ng[a][i], self.ns[a][i]) = (h.p[a], h.ng[a], h.ns[a]);
         }
         (self.material[i], self.light[i]) = (h.material, h.light);
+    }
+
+    /// Lane `i` hit at `t`, its record left as it was ([`World::distances_lanes`]).
+    #[inline(always)]
+    fn set_t(&mut self, i: usize, t: f32) {
+        self.hit |= 1 << i;
+        self.t[i] = t;
     }
 
     /// The hit in lane `i` (set in `hit`).
@@ -318,7 +324,7 @@ impl World {
                 self.closest_sphere(rays.origin(i), rays.dir(i), t_min, &mut t_hi[i], &mut h);
                 match h {
                     Some(h) if RECORDS => hits.set(i, &h),
-                    Some(h) => (hits.t[i], hits.hit) = (h.t, hits.hit | 1 << i),
+                    Some(h) => hits.set_t(i, h.t),
                     None => {}
                 }
             }
@@ -333,7 +339,7 @@ impl World {
                 if RECORDS {
                     hits.set(i, &q.hit(t[i], Vec3::new(pt[0][i], pt[1][i], pt[2][i])));
                 } else {
-                    (hits.t[i], hits.hit) = (t[i], hits.hit | 1 << i);
+                    hits.set_t(i, t[i]);
                 }
             }
         }
@@ -346,7 +352,7 @@ impl World {
                 if RECORDS {
                     hits.set(i, &pl.hit(t[i], rays.origin(i) + rays.dir(i) * t[i]));
                 } else {
-                    (hits.t[i], hits.hit) = (t[i], hits.hit | 1 << i);
+                    hits.set_t(i, t[i]);
                 }
             }
         }
@@ -356,7 +362,7 @@ impl World {
         if !RECORDS {
             for (i, h) in tri.iter().enumerate() {
                 if let Some(h) = h {
-                    (hits.t[i], hits.hit) = (h.t, hits.hit | 1 << i);
+                    hits.set_t(i, h.t);
                 }
             }
             return;
