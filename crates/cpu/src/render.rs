@@ -183,25 +183,28 @@ where
             .par_iter()
             .map(|&(tx, ty)| {
                 let mut local_rays = 0u64;
-                let px = if cancelled() {
-                    None
-                } else {
-                    render_tile(scene, &frame, sample, random, tx, ty, &mut local_rays, &cancelled)
-                };
                 let (x0, y0) = (tx * TILE, ty * TILE);
                 let (tw, th) = (TILE.min(w - x0) as usize, TILE.min(h - y0) as usize);
-                for r in 0..th {
-                    let start = (y0 as usize + r) * w as usize + x0 as usize;
-                    for c in 0..tw {
-                        let v = px.as_ref().map_or(T::default(), |px| px[r * tw + c]);
-                        // SAFETY: `start + c` < w·h lies in this tile's part of the image, which
-                        // no other tile writes; the capacity is w·h.
-                        unsafe { image.0.add(start + c).write(v) };
+                // SAFETY: the tile's pixels lie in the image's capacity (w·h) and no other tile
+                // writes them.
+                let finished = !cancelled()
+                    && unsafe {
+                        render_tile(scene, &frame, sample, random, tx, ty, &mut local_rays, &cancelled, image)
+                    };
+                if !finished {
+                    // An unfinished tile is blank (whatever it wrote before the cancel).
+                    for r in 0..th {
+                        let start = (y0 as usize + r) * w as usize + x0 as usize;
+                        for c in 0..tw {
+                            // SAFETY: as above.
+                            unsafe { image.0.add(start + c).write(T::default()) };
+                        }
                     }
+                    return false;
                 }
-                let Some(px) = px else { return false };
                 rays.fetch_add(local_rays, Ordering::Relaxed);
-                let n = done.fetch_add(px.len() as u64, Ordering::Relaxed) + px.len() as u64;
+                let px = (tw * th) as u64;
+                let n = done.fetch_add(px, Ordering::Relaxed) + px;
                 if let Some(p) = opts.progress {
                     p(n, total);
                 }
@@ -224,8 +227,16 @@ struct ImagePtr<T>(*mut T);
 // SAFETY: the tiles write disjoint pixels of one allocation that outlives the loop.
 unsafe impl<T: Send> Sync for ImagePtr<T> {}
 
+/// Renders tile `(tx, ty)` into its pixels of `image` (a `w·h` image in row order): false if
+/// cancelled before it finished (some of its pixels then unwritten). Each pixel is written
+/// once, as its block is done, while it is in cache: no per-tile buffer is filled and copied
+/// (at one sample a pixel, a pass that cost 2–3 % of a bench-bunny frame).
+///
+/// # Safety
+/// `image` must point to the capacity of a `w·h` image whose tile `(tx, ty)` no other thread
+/// writes meanwhile.
 #[allow(clippy::too_many_arguments)]
-fn render_tile<T>(
+unsafe fn render_tile<T>(
     scene: &Scene,
     frame: &CameraFrame,
     sample: &SampleFn<T>,
@@ -234,7 +245,8 @@ fn render_tile<T>(
     ty: u32,
     rays: &mut u64,
     cancelled: &dyn Fn() -> bool,
-) -> Option<Vec<T>>
+    image: &ImagePtr<T>,
+) -> bool
 where
     T: Copy + Default + std::ops::AddAssign + std::ops::Mul<f32, Output = T>,
 {
@@ -246,7 +258,9 @@ where
     let spp = scene.render.samples.max(1);
     let seeded = random || spp > 1;
     let unused = Rng::new(0, 0, 0);
-    let mut sums = vec![T::default(); (tw * (y1 - y0)) as usize];
+    // SAFETY (every write below): pixel (x, y) of this tile, inside the image (the caller's
+    // contract).
+    let put = |x: u32, y: u32, v: T| unsafe { image.0.add(y as usize * w as usize + x as usize).write(v) };
     // One BLOCK_W×BLOCK_H block of pixels at a time, its camera rays (pixel by pixel, sample by
     // sample) cast in packets. Each sample draws from its own (seed, pixel, sample) stream
     // and each pixel sums its samples in order, so the image is the same as ray by ray.
@@ -262,7 +276,7 @@ where
         for by in (y0..y1).step_by(BLOCK_H as usize) {
             for bx in (x0..x1).step_by(BLOCK_W as usize) {
                 if cancelled() {
-                    return None;
+                    return false;
                 }
                 let d = block_directions(frame, bx, by);
                 let mut n = 0;
@@ -273,19 +287,27 @@ where
                         if seeded {
                             rngs[n] = Rng::new(scene.render.seed, y as u64 * w as u64 + x as u64, 0);
                         }
-                        slot[n] = ((y - y0) * tw + (x - x0)) as usize;
                         n += 1;
                     }
                 }
                 *rays += n as u64;
                 sample(frame.origin, &dirs[..n], &mut rngs[..n], rays, &mut out[..n]);
-                for (&k, v) in slot[..n].iter().zip(&out[..n]) {
-                    sums[k] += *v;
+                let mut j = 0;
+                for y in by..(by + BLOCK_H).min(y1) {
+                    for x in bx..(bx + BLOCK_W).min(x1) {
+                        // The pixel's sum of its one sample, as with several (0 + v: the
+                        // same bits, −0 included).
+                        let mut sum = T::default();
+                        sum += out[j];
+                        put(x, y, sum);
+                        j += 1;
+                    }
                 }
             }
         }
-        return Some(sums);
+        return true;
     }
+    let mut sums = vec![T::default(); (tw * (y1 - y0)) as usize];
     let mut n = 0usize;
     let mut flush =
         |n: &mut usize, slot: &[usize; P], dirs: &[Vec3; P], rngs: &mut [Rng; P], sums: &mut [T], rays: &mut u64| {
@@ -299,7 +321,7 @@ where
     for by in (y0..y1).step_by(BLOCK_H as usize) {
         for bx in (x0..x1).step_by(BLOCK_W as usize) {
             if cancelled() {
-                return None;
+                return false;
             }
             for y in by..(by + BLOCK_H).min(y1) {
                 for x in bx..(bx + BLOCK_W).min(x1) {
@@ -325,7 +347,12 @@ where
         }
     }
     let inv = 1.0 / spp as f32;
-    Some(sums.into_iter().map(|s| s * inv).collect())
+    for y in y0..y1 {
+        for x in x0..x1 {
+            put(x, y, sums[((y - y0) * tw + (x - x0)) as usize] * inv);
+        }
+    }
+    true
 }
 
 /// The camera directions through the centres of the pixels of the block at (x0, y0), lane

@@ -194,3 +194,42 @@ fn lane_hits_equal_one_ray_at_a_time() {
     }
     assert!(misses > 100, "{misses} misses in all");
 }
+
+/// A render cancelled part way returns the tiles it finished, each pixel exactly the full
+/// render's, and the others blank, at one sample a pixel and at several (the two paths of the
+/// frame loop's tiles).
+#[test]
+fn a_cancelled_render_keeps_its_finished_tiles_exactly_and_blanks_the_rest() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    for spp in [1, 2] {
+        let mut scene = illum_core::demo::load("lecture").unwrap();
+        (scene.render.width, scene.render.height, scene.render.samples) = (100, 70, spp);
+        let world = World::new(&scene);
+        let tracer = Tracer::new(&scene, &world);
+        let full = render_with(&scene, &tracer, &RenderOptions { threads: 1, ..Default::default() }).unwrap();
+        let cancel = AtomicBool::new(false);
+        let total = (scene.render.width * scene.render.height) as u64;
+        let progress = |done: u64, _: u64| {
+            if done >= total / 3 {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        };
+        let opts = RenderOptions { threads: 1, progress: Some(&progress), cancel: Some(&cancel) };
+        // A lit image of the same size freed just before: the cancelled render's pixels most
+        // likely reuse its memory, so a tile left unwritten would show its old values.
+        drop(render_with(&scene, &tracer, &RenderOptions { threads: 1, ..Default::default() }).unwrap());
+        let Err(illum_cpu::render::RenderError::Cancelled(part)) = render_with(&scene, &tracer, &opts) else {
+            panic!("spp {spp}: the render was not cancelled");
+        };
+        let (mut kept, mut blank) = (0, 0);
+        for (a, b) in part.pixels.iter().zip(&full.image.pixels) {
+            if a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits) {
+                kept += 1;
+            } else {
+                assert_eq!(*a, Vec3::ZERO, "spp {spp}: a pixel neither the full render's nor blank");
+                blank += 1;
+            }
+        }
+        assert!(kept as u64 >= total / 3 && blank as u64 >= total / 3, "spp {spp}: {kept} kept, {blank} blank");
+    }
+}
