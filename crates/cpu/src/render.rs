@@ -186,11 +186,9 @@ where
                 let (x0, y0) = (tx * TILE, ty * TILE);
                 let (tw, th) = (TILE.min(w - x0) as usize, TILE.min(h - y0) as usize);
                 // SAFETY: the tile's pixels lie in the image's capacity (w·h) and no other tile
-                // writes them.
-                let finished = !cancelled()
-                    && unsafe {
-                        render_tile(scene, &frame, sample, random, tx, ty, &mut local_rays, &cancelled, image)
-                    };
+                // writes them. (The tile checks `cancelled` before each block, its first too.)
+                let finished =
+                    unsafe { render_tile(scene, &frame, sample, random, tx, ty, &mut local_rays, &cancelled, image) };
                 if !finished {
                     // An unfinished tile is blank (whatever it wrote before the cancel).
                     for r in 0..th {
