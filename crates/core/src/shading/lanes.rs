@@ -1,15 +1,15 @@
 //! [`super::light_terms`] at `N` shading points for one light, struct of arrays: lane j adds exactly
 //! what `light_terms` of point j gives, in the same operation order, so that a block of points
-//! shaded together sums to the same bits as each point alone. The specular lobes (a libm
-//! `powf` each) are evaluated lane by lane with the scalar functions; the rest runs several
-//! lanes to an instruction.
+//! shaded together sums to the same bits as each point alone. All of it runs several lanes to
+//! an instruction, the specular lobes' powers too ([`super::pow_lobe`], the one power the
+//! scalar lobes take as well; libm's `powf` is a call per value).
 
 // Lane loops index several arrays by the same lane (the form a compiler vectorises).
 #![allow(clippy::needless_range_loop)]
 
 use glam::Vec3;
 
-use super::{specular_f, specular_lobe, Convention, Material, Model};
+use super::{pow_lobe_lanes, specular_norm, Convention, Material, Model};
 use crate::light::SampleLanes;
 
 /// The materials of `N` points, struct of arrays (`[axis][lane]`).
@@ -20,6 +20,8 @@ pub struct MaterialLanes<const N: usize> {
     pub ambient: [[f32; N]; 3],
     pub model: [Model; N],
     pub shininess: [f32; N],
+    /// [`specular_norm`] of the lane's model and shininess.
+    pub norm: [f32; N],
 }
 
 impl<const N: usize> Default for MaterialLanes<N> {
@@ -30,6 +32,7 @@ impl<const N: usize> Default for MaterialLanes<N> {
             ambient: [[0.0; N]; 3],
             model: [Model::Lambert; N],
             shininess: [0.0; N],
+            norm: [0.0; N],
         }
     }
 }
@@ -45,6 +48,7 @@ impl<const N: usize> MaterialLanes<N> {
         }
         self.model = [m.model; N];
         self.shininess = [m.shininess; N];
+        self.norm = [specular_norm(m.model, m.shininess); N];
     }
 
     #[inline(always)]
@@ -56,6 +60,7 @@ impl<const N: usize> MaterialLanes<N> {
         }
         self.model[j] = m.model;
         self.shininess[j] = m.shininess;
+        self.norm[j] = specular_norm(m.model, m.shininess);
     }
 }
 
@@ -71,11 +76,6 @@ impl<const N: usize> Default for TermLanes<N> {
     fn default() -> Self {
         TermLanes { ambient: [[0.0; N]; 3], diffuse: [[0.0; N]; 3], specular: [[0.0; N]; 3] }
     }
-}
-
-#[inline(always)]
-fn lane<const N: usize>(v: &[[f32; N]; 3], j: usize) -> Vec3 {
-    Vec3::new(v[0][j], v[1][j], v[2][j])
 }
 
 /// `acc[j] += `[`light_terms`](super::light_terms)`(m_j, conv, n_j, v_j, L_j, E_j, c_light, s_j)` for every lane j
@@ -103,20 +103,48 @@ pub fn add_light_terms_lanes<const N: usize>(
         lit[j] = ls.has[j] && !(n_dot_l <= 0.0 || ls.e[j] <= 0.0 || s[j] <= 0.0);
     }
     // The specular factor: f_s without ρs (physical, needed only where lit) or spec_i
-    // (lecture); 0 for Lambert, whose `specular_f` and `specular_lobe` are 0.
-    let mut f = [0.0f32; N];
+    // (lecture, needed where N·L > 0); 0 for Lambert. `specular_f` is the material's
+    // normalisation times `specular_lobe`'s power of a cosine: the cosines of both lobes for
+    // all lanes at once with `phong_lobe`'s and `blinn_phong_lobe`'s operations, the power
+    // (libm `powf`) lane by lane where it is needed.
+    let (mut cos, mut spec, mut power) = ([0.0f32; N], [false; N], [false; N]);
     for j in 0..N {
+        let (nx, ny, nz) = (n[0][j], n[1][j], n[2][j]);
+        let (lx, ly, lz) = (ls.l[0][j], ls.l[1][j], ls.l[2][j]);
+        let (vx, vy, vz) = (v[0][j], v[1][j], v[2][j]);
+        let n_dot_l = (nx * lx + ny * ly) + nz * lz;
+        // Phong: R = 2(N·L)N − L (`reflect`), V·R.
+        let k = 2.0 * n_dot_l;
+        let (rx, ry, rz) = (k * nx - lx, k * ny - ly, k * nz - lz);
+        let v_dot_r = (vx * rx + vy * ry) + vz * rz;
+        // Blinn-Phong: H = V + L, N·H/|H|; no lobe where |H| ≤ 1e-12.
+        let (hx, hy, hz) = (vx + lx, vy + ly, vz + lz);
+        let len = ((hx * hx + hy * hy) + hz * hz).sqrt();
+        let n_dot_h = ((nx * hx + ny * hy) + nz * hz) / len;
+        let blinn = m.model[j] == Model::BlinnPhong;
+        // f32::clamp(0, 1): NaN stays NaN.
+        let x = if blinn { n_dot_h } else { v_dot_r };
+        let x = if x < 0.0 { 0.0 } else { x };
+        cos[j] = if x > 1.0 { 1.0 } else { x };
         let needed = match conv {
             Convention::Physical => lit[j],
-            Convention::Lecture => ls.has[j],
+            Convention::Lecture => ls.has[j] && !(n_dot_l <= 0.0),
         };
-        if needed && m.model[j] != Model::Lambert {
-            let (nj, lj, vj) = (lane(n, j), lane(&ls.l, j), lane(v, j));
-            f[j] = match conv {
-                Convention::Physical => specular_f(m.model[j], nj, lj, vj, m.shininess[j]),
-                Convention::Lecture => specular_lobe(m.model[j], nj, lj, vj, m.shininess[j]),
-            };
-        }
+        spec[j] = needed && m.model[j] != Model::Lambert;
+        power[j] = spec[j] && (!blinn || len > 1e-12);
+    }
+    let mut f = [0.0f32; N];
+    let mut lobes = [0.0f32; N];
+    if power.iter().any(|&p| p) {
+        pow_lobe_lanes(&cos, &m.shininess, &mut lobes);
+    }
+    for j in 0..N {
+        let lobe = if power[j] { lobes[j] } else { 0.0 };
+        let fj = match conv {
+            Convention::Physical => m.norm[j] * lobe,
+            Convention::Lecture => lobe,
+        };
+        f[j] = if spec[j] { fj } else { 0.0 };
     }
     match conv {
         Convention::Physical => {
@@ -154,10 +182,17 @@ pub fn add_light_terms_lanes<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[inline(always)]
+    fn lane<const N: usize>(v: &[[f32; N]; 3], j: usize) -> Vec3 {
+        Vec3::new(v[0][j], v[1][j], v[2][j])
+    }
+
     use crate::shading::{light_terms, Terms};
 
     /// Every lane equals the scalar sum of `light_terms`, light after light, bit for bit:
-    /// both conventions, all three models, lit, unlit, shadowed and back-facing lanes.
+    /// both conventions, all three models, lit, unlit, shadowed and back-facing lanes, and
+    /// the lobes' edge cases.
     #[test]
     fn lanes_add_exactly_the_scalar_terms() {
         const N: usize = 16;
@@ -202,7 +237,14 @@ mod tests {
                         SampleLanes::<N> { l: [[0.0; N]; 3], distance: [1.0; N], e: [0.0; N], has: [false; N] };
                     let mut s = [0.0; N];
                     for j in 0..N {
-                        let l = unit(&mut rand);
+                        // Some lanes at the lobes' edge cases: V + L = 0 (no half vector), L
+                        // the mirror direction (V·R and N·H at the clamp's 1), L along N.
+                        let l = match (j + light) % 8 {
+                            2 => -vv[j],
+                            5 => super::super::reflect(vv[j], nv[j]),
+                            6 => nv[j],
+                            _ => unit(&mut rand),
+                        };
                         for a in 0..3 {
                             ls.l[a][j] = l[a];
                         }

@@ -33,10 +33,12 @@ pub(crate) mod chi2;
 pub mod lambert;
 mod lanes;
 pub mod phong;
+mod pow;
 
 use glam::{Vec2, Vec3};
 
 pub use lanes::{add_light_terms_lanes, MaterialLanes, TermLanes};
+pub use pow::{pow_lobe, pow_lobe_lanes};
 
 /// Which of the two sets of equations above is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -153,6 +155,17 @@ pub fn specular_f(model: Model, n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f3
         Model::Lambert => 0.0,
         Model::Phong => phong::phong_f(n, l, v, shininess),
         Model::BlinnPhong => blinn_phong::blinn_phong_f(n, l, v, shininess),
+    }
+}
+
+/// The normalisation of the model's physical lobe (1/sr): [`specular_f`] is it times the
+/// lecture's lobe, for every model (0 for Lambert).
+#[inline]
+pub fn specular_norm(model: Model, shininess: f32) -> f32 {
+    match model {
+        Model::Lambert => 0.0,
+        Model::Phong => phong::phong_norm(shininess),
+        Model::BlinnPhong => blinn_phong::blinn_phong_norm(shininess),
     }
 }
 

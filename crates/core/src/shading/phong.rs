@@ -18,13 +18,19 @@ use super::{pdf_cos_power, reflect, sample_cos_power};
 pub fn phong_lobe(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
     let r = reflect(l, n);
     let v_dot_r = v.dot(r).clamp(0.0, 1.0);
-    v_dot_r.powf(shininess)
+    super::pow_lobe(v_dot_r, shininess)
+}
+
+/// The normalisation (n+2)/(2π), 1/sr.
+#[inline]
+pub fn phong_norm(shininess: f32) -> f32 {
+    (shininess + 2.0) / (2.0 * std::f32::consts::PI)
 }
 
 /// (n+2)/(2π) · max(V·R, 0)^n (1/sr): the normalised lobe without ρs.
 #[inline]
 pub fn phong_f(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
-    (shininess + 2.0) / (2.0 * std::f32::consts::PI) * phong_lobe(n, l, v, shininess)
+    phong_norm(shininess) * phong_lobe(n, l, v, shininess)
 }
 
 /// L from the cos^n lobe around R_v, from u ∈ [0, 1)²; None when L falls under the surface.
