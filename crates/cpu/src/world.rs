@@ -358,7 +358,17 @@ impl World {
         }
         rays.t_max = t_hi;
         let mut tri = [None; PACKET];
-        self.bvh.intersect_rays(&rays, &mut tri);
+        if RECORDS {
+            // The records' entries requested as soon as the traversal finds each hit (and
+            // again below: both pay, the bunny's and the 1M sphere's camera rays +3–5 %).
+            let hint = crate::accel::RecordHint {
+                addr: [self.tri_shading.as_ptr() as usize, self.tris.as_ptr() as usize],
+                size: [std::mem::size_of::<TriShading>(), std::mem::size_of::<[Vec3; 3]>()],
+            };
+            self.bvh.intersect_rays_hinted(&rays, &mut tri, hint);
+        } else {
+            self.bvh.intersect_rays(&rays, &mut tri);
+        }
         if !RECORDS {
             for (i, h) in tri.iter().enumerate() {
                 if let Some(h) = h {

@@ -283,6 +283,42 @@ struct Packet {
     /// Least `t_min` and greatest `t_max` of its rays (as set up; conservative for the bound).
     t_min_lo: f32,
     t_max_hi: f32,
+    /// Where the caller keeps each triangle's records ([`RecordHint`]), requested into the
+    /// cache as a ray's best hit moves to a triangle.
+    hint: RecordHint,
+}
+
+/// Two per-triangle arrays of the caller's (e.g. its vertices and shading data: the address
+/// of triangle 0's entry and the entry's size in bytes; size 0: none) that a closest-hit
+/// packet ([`Bvh::intersect_rays_hinted`]) requests into the cache as soon as a ray's best
+/// hit moves to a triangle, so that they have arrived when the caller reads the hits'
+/// records. Only prefetched, never read: any value is safe.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RecordHint {
+    pub addr: [usize; 2],
+    pub size: [usize; 2],
+}
+
+impl RecordHint {
+    /// Requests triangle `prim`'s entries (their first and last bytes' lines).
+    #[inline(always)]
+    fn prefetch(&self, prim: u32) {
+        #[cfg(target_arch = "x86_64")]
+        for k in 0..2 {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            if self.size[k] != 0 {
+                let a = self.addr[k].wrapping_add(prim as usize * self.size[k]);
+                // SAFETY: SSE is in every x86-64 CPU; a prefetch reads nothing and does not
+                // fault on any address.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(a as *const i8);
+                    _mm_prefetch::<_MM_HINT_T0>(a.wrapping_add(self.size[k] - 1) as *const i8);
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = prim;
+    }
 }
 
 /// Runs `f` with this thread's packet, emptied ([`Packet::clear`]). A packet is kilobytes:
@@ -688,6 +724,7 @@ impl Packet {
             ia: None,
             t_min_lo: f32::INFINITY,
             t_max_hi: f32::NEG_INFINITY,
+            hint: RecordHint { addr: [0; 2], size: [0; 2] },
         }
     }
 
@@ -700,6 +737,7 @@ impl Packet {
         self.space.by_axes = [0; 6];
         self.ia = None;
         (self.t_min_lo, self.t_max_hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        self.hint = RecordHint::default();
     }
 
     /// The bundle bound of the rays in `valid`, which share the direction signs `sign` (bit
@@ -950,7 +988,7 @@ impl Bvh {
     ) {
         let n = rays.len();
         assert!(n <= PACKET && t_min.len() == n && t_max.len() == n && out.len() == n, "Bvh::intersect_packet");
-        self.intersect_rays_isa(isa, &RayPacket::from_rays(rays, t_min, t_max), out)
+        self.intersect_rays_isa(isa, &RayPacket::from_rays(rays, t_min, t_max), out, RecordHint::default())
     }
 
     /// [`Bvh::intersect_packet`] of the rays of a [`RayPacket`]: `out[i]` for lane `i`.
@@ -958,10 +996,16 @@ impl Bvh {
     /// # Panics
     /// If `out` is shorter than the packet.
     pub fn intersect_rays(&self, rays: &RayPacket, out: &mut [Option<TriHit>]) {
-        self.intersect_rays_isa(self.isa, rays, out)
+        self.intersect_rays_isa(self.isa, rays, out, RecordHint::default())
     }
 
-    fn intersect_rays_isa(&self, isa: Isa, rays: &RayPacket, out: &mut [Option<TriHit>]) {
+    /// [`Bvh::intersect_rays`], requesting the hit triangles' entries of `hint` into the cache
+    /// during the traversal: the same hits.
+    pub fn intersect_rays_hinted(&self, rays: &RayPacket, out: &mut [Option<TriHit>], hint: RecordHint) {
+        self.intersect_rays_isa(self.isa, rays, out, hint)
+    }
+
+    fn intersect_rays_isa(&self, isa: Isa, rays: &RayPacket, out: &mut [Option<TriHit>], hint: RecordHint) {
         let out = &mut out[..rays.len];
         out.fill(None);
         if self.tri_count == 0 {
@@ -978,6 +1022,7 @@ impl Bvh {
             if p.valid == 0 {
                 return;
             }
+            p.hint = hint;
             // The NaN guard is a no-op on rays that don't need it, so one packet-wide choice
             // changes no result.
             let mut best = BestLanes::NONE;
@@ -1817,7 +1862,13 @@ impl Bvh {
                     m &= m - 1;
                     let rs = &p.space.ray(i);
                     let mut b = best.get(i, p.lanes.t_max[i]);
+                    let before = b.map(|(prim, _)| prim);
                     self.leaf::<false, AVX2>(e, rs, p.lanes.t_min[i], &mut p.lanes.t_max[i], &mut b);
+                    if let Some((prim, _)) = b {
+                        if before != Some(prim) {
+                            p.hint.prefetch(prim);
+                        }
+                    }
                     best.put(i, b);
                 }
             }
@@ -1863,7 +1914,7 @@ impl Bvh {
     /// (Coherent any-hit packets have their own form, [`Bvh::leaf_lanes_any`].)
     #[inline(always)]
     fn leaf_lanes<const AVX2: bool>(&self, e: Entry, p: &mut Packet, rays: u32, best: &mut BestLanes) -> u32 {
-        let Packet { space, lanes, .. } = p;
+        let Packet { space, lanes, hint, .. } = p;
         let (first, n) = (e.a() as usize, e.n() as usize);
         let mut rest = rays;
         for (c, &group) in space.by_axes.iter().enumerate() {
@@ -1876,7 +1927,11 @@ impl Bvh {
             for s in 0..n {
                 let (blk, l) = (&self.blocks[first + s / 4], s % 4);
                 let prim = blk.prim[l];
-                let slow = lanes_tri::<AVX2>(space, &blk.sheared(l, k), prim, g, &lanes.t_min, &mut lanes.t_max, best);
+                let (slow, better) =
+                    lanes_tri::<AVX2>(space, &blk.sheared(l, k), prim, g, &lanes.t_min, &mut lanes.t_max, best);
+                if better != 0 {
+                    hint.prefetch(prim);
+                }
                 let mut m = slow;
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
@@ -1890,6 +1945,7 @@ impl Bvh {
                         if beats(h.t, prim, *t_hi, found.then_some(best.prim[i])) {
                             *t_hi = h.t;
                             best.put(i, Some((prim, h)));
+                            hint.prefetch(prim);
                         }
                     }
                 }
@@ -1930,7 +1986,7 @@ impl Bvh {
                 let prim = blk.prim[l];
                 best.found = 0;
                 let tri = blk.sheared(l, k);
-                let slow = lanes_tri::<AVX2>(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best);
+                let (slow, _) = lanes_tri::<AVX2>(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best);
                 hit |= best.found & open;
                 let mut m = slow & open & !hit;
                 while m != 0 {
@@ -2230,7 +2286,7 @@ impl Bvh {
 /// One triangle (`tri[j]`: vertex j along the sheared space's axes, prim id `prim`) against
 /// the rays `rays` of a packet's lanes ([`watertight4`]): a fast hit that beats the
 /// lane's best (`t < t_max`, or a tie with a lower prim) becomes it. Returns the lanes
-/// that need the scalar test's fallback.
+/// that need the scalar test's fallback, and the lanes whose best it became.
 /// Eight lanes an instruction ([`lanes_tri_avx2`]) where `AVX2` (inside the `_avx2`
 /// traversals), else four.
 #[inline(always)]
@@ -2242,13 +2298,13 @@ fn lanes_tri<const AVX2: bool>(
     t_min: &[f32; PACKET],
     t_max: &mut [f32; PACKET],
     best: &mut BestLanes,
-) -> u32 {
+) -> (u32, u32) {
     #[cfg(target_arch = "x86_64")]
     if AVX2 {
         // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
         return unsafe { lanes_tri_avx2(space, tri, prim, rays, t_min, t_max, best) };
     }
-    let mut slow_all = 0;
+    let (mut slow_all, mut better_all) = (0, 0);
     for q in 0..PACKET / 4 {
         let qm = (rays >> (4 * q)) & 0xF;
         if qm == 0 {
@@ -2271,10 +2327,11 @@ fn lanes_tri<const AVX2: bool>(
                 t_max[i] = ta[l];
                 (best.prim[i], best.u[i], best.v[i]) = (prim, ua[l], va[l]);
                 best.found |= 1 << i;
+                better_all |= 1 << i;
             }
         }
     }
-    slow_all
+    (slow_all, better_all)
 }
 
 /// [`lanes_tri`] in eight-lane AVX2 operations; the same results lane by lane.
@@ -2292,10 +2349,10 @@ unsafe fn lanes_tri_avx2(
     t_min: &[f32; PACKET],
     t_max: &mut [f32; PACKET],
     best: &mut BestLanes,
-) -> u32 {
+) -> (u32, u32) {
     use super::wide::watertight8_avx2;
     use std::arch::x86_64::*;
-    let mut slow_all = 0;
+    let (mut slow_all, mut better_all) = (0, 0);
     let prim_v = _mm256_set1_epi32(prim as i32);
     for g in 0..PACKET / 8 {
         let gm = (rays >> (8 * g)) & 0xFF;
@@ -2339,9 +2396,10 @@ unsafe fn lanes_tri_avx2(
             let ns = _mm256_blendv_epi8(best_prim, prim_v, active);
             _mm256_store_si256(best.prim.as_mut_ptr().add(8 * g) as *mut __m256i, ns);
             best.found |= tm << (8 * g);
+            better_all |= tm << (8 * g);
         }
     }
-    slow_all
+    (slow_all, better_all)
 }
 
 /// Whether a hit at `t` on triangle `prim` beats the best so far, at `t_hi` on `best_prim`
@@ -3265,6 +3323,16 @@ mod tests {
             for i in 0..len {
                 let want = bvh.intersect_isa(Isa::Baseline, &rays[i], lo[i], hi[i]);
                 assert_eq!(hit_bits(out[i]), hit_bits(want), "{isa:?} packet lane {i}/{len}: {:?}", rays[i]);
+            }
+            // With record hints (prefetches only, here of wild addresses): the same hits.
+            if h & 1 != 0 {
+                let hint = RecordHint { addr: [0, usize::MAX - 4000], size: [56, 4096] };
+                let mut hinted = [None; PACKET];
+                let packet = RayPacket::from_rays(&rays[..len], &lo[..len], &hi[..len]);
+                bvh.intersect_rays_isa(isa, &packet, &mut hinted[..len], hint);
+                for i in 0..len {
+                    assert_eq!(hit_bits(hinted[i]), hit_bits(out[i]), "{isa:?} hinted packet lane {i}/{len}");
+                }
             }
         }
     }

@@ -12,7 +12,7 @@ mod presplit;
 mod triangle;
 mod wide;
 
-pub use bvh::{Bvh, Isa, PACKET};
+pub use bvh::{Bvh, Isa, RecordHint, PACKET};
 
 use glam::Vec3;
 
