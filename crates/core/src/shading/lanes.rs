@@ -105,8 +105,9 @@ pub fn add_light_terms_lanes<const N: usize>(
     // The specular factor: f_s without ρs (physical, needed only where lit) or spec_i
     // (lecture, needed where N·L > 0); 0 for Lambert. `specular_f` is the material's
     // normalisation times `specular_lobe`'s power of a cosine: the cosines of both lobes for
-    // all lanes at once with `phong_lobe`'s and `blinn_phong_lobe`'s operations, the power
-    // (libm `powf`) lane by lane where it is needed.
+    // all lanes at once with `phong_lobe`'s and `blinn_phong_lobe`'s operations, then the
+    // powers for all lanes at once (`pow_lobe`, as the scalar lobes take them) where any lane
+    // needs one.
     let (mut cos, mut spec, mut power) = ([0.0f32; N], [false; N], [false; N]);
     for j in 0..N {
         let (nx, ny, nz) = (n[0][j], n[1][j], n[2][j]);
