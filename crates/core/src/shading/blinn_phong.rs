@@ -23,7 +23,7 @@ pub fn blinn_phong_lobe(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
         return 0.0;
     }
     let n_dot_h = (n.dot(h) / len).clamp(0.0, 1.0);
-    super::pow_lobe(n_dot_h, shininess)
+    super::pow_lobe_one(n_dot_h, shininess)
 }
 
 /// The normalisation (n+2)(n+4)/(8π(2^(−n/2) + n)), 1/sr.

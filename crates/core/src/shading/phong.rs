@@ -18,7 +18,7 @@ use super::{pdf_cos_power, reflect, sample_cos_power};
 pub fn phong_lobe(n: Vec3, l: Vec3, v: Vec3, shininess: f32) -> f32 {
     let r = reflect(l, n);
     let v_dot_r = v.dot(r).clamp(0.0, 1.0);
-    super::pow_lobe(v_dot_r, shininess)
+    super::pow_lobe_one(v_dot_r, shininess)
 }
 
 /// The normalisation (n+2)/(2π), 1/sr.

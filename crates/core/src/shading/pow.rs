@@ -76,6 +76,17 @@ pub fn pow_lobe(x: f32, n: f32) -> f32 {
     }
 }
 
+/// [`pow_lobe`] of one value, for the scalar lobes: the same bits, without the arithmetic in
+/// a lobe's commonest case, a cosine clamped to 0 (x = 0 < n gives +0 either way).
+#[inline(always)]
+pub fn pow_lobe_one(x: f32, n: f32) -> f32 {
+    if x == 0.0 && n > 0.0 {
+        0.0
+    } else {
+        pow_lobe(x, n)
+    }
+}
+
 /// [`pow_lobe`] of every lane: `out[j] = pow_lobe(x[j], n[j])`, a loop that compiles to vector
 /// instructions (f64 lanes).
 #[inline(always)]
@@ -87,7 +98,7 @@ pub fn pow_lobe_lanes<const N: usize>(x: &[f32; N], n: &[f32; N], out: &mut [f32
 
 #[cfg(test)]
 mod tests {
-    use super::pow_lobe;
+    use super::{pow_lobe, pow_lobe_one};
 
     /// The correctly rounded x^n (f64's `powf` rounded once to f32: its error, below 1e-16
     /// relative, decides a rounding only within that distance of a halfway point).
@@ -112,6 +123,7 @@ mod tests {
             xs.extend((1u32..0x3F00_0000).step_by(9973).map(f32::from_bits));
             for x in xs {
                 let (got, want) = (pow_lobe(x, n), reference(x, n));
+                assert_eq!(pow_lobe_one(x, n).to_bits(), got.to_bits(), "{x:e}^{n}: one value");
                 total += 1;
                 if got != want {
                     off += 1;
@@ -128,6 +140,7 @@ mod tests {
         for n in [0.0f32, 0.5, 1.0, 60.0, 1e4] {
             for x in [0.0f32, 1.0, f32::NAN, f32::from_bits(1), f32::MIN_POSITIVE, 0.5] {
                 let (got, want) = (pow_lobe(x, n), x.powf(n));
+                assert_eq!(pow_lobe_one(x, n).to_bits(), got.to_bits(), "{x:e}^{n}: one value");
                 assert!(
                     got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
                     "{x:e}^{n}: {got:e} vs {want:e}"
