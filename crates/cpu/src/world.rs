@@ -358,18 +358,8 @@ impl World {
         }
         rays.t_max = t_hi;
         let mut tri = [None; PACKET];
-        if RECORDS {
-            // The records' entries requested as soon as the traversal finds each hit (and
-            // again below: both pay, the bunny's and the 1M sphere's camera rays +3–5 %).
-            let hint = crate::accel::RecordHint {
-                addr: [self.tri_shading.as_ptr() as usize, self.tris.as_ptr() as usize],
-                size: [std::mem::size_of::<TriShading>(), std::mem::size_of::<[Vec3; 3]>()],
-            };
-            self.bvh.intersect_rays_hinted(&rays, &mut tri, hint);
-        } else {
-            self.bvh.intersect_rays(&rays, &mut tri);
-        }
         if !RECORDS {
+            self.bvh.intersect_rays(&rays, &mut tri);
             for (i, h) in tri.iter().enumerate() {
                 if let Some(h) = h {
                     hits.set_t(i, h.t);
@@ -377,6 +367,13 @@ impl World {
             }
             return;
         }
+        // The records' entries requested as soon as the traversal finds each hit (and again
+        // below: both pay, the bunny's and the 1M sphere's camera rays +3–5 %).
+        let hint = crate::accel::RecordHint {
+            addr: [self.tri_shading.as_ptr() as usize, self.tris.as_ptr() as usize],
+            size: [std::mem::size_of::<TriShading>(), std::mem::size_of::<[Vec3; 3]>()],
+        };
+        self.bvh.intersect_rays_hinted(&rays, &mut tri, hint);
         // The hits' shading records and vertices requested all at once before any is read:
         // they lie in mesh order, mostly not in cache, and the records below would otherwise
         // wait for them a few at a time.

@@ -38,7 +38,8 @@ mod pow;
 use glam::{Vec2, Vec3};
 
 pub use lanes::{add_light_terms_lanes, MaterialLanes, TermLanes};
-pub use pow::{pow_lobe, pow_lobe_lanes, pow_lobe_one};
+pub use pow::pow_lobe;
+use pow::{pow_lobe_lanes, pow_lobe_one};
 
 /// Which of the two sets of equations above is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

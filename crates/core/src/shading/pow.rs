@@ -6,9 +6,10 @@
 //! branch, no table), which a loop over lanes compiles to vector instructions, and it is as
 //! accurate as libm: log₂x from x's exponent and 2·atanh((m − 1)/(m + 1)) of its mantissa
 //! m ∈ [√½, √2) (series to s¹⁹, |s| ≤ 0.172), y = n·log₂x, then 2^y from y's nearest integer
-//! and e^(f·ln 2) of the rest f ∈ [−½, ½] (Taylor to f¹¹), both by Estrin's scheme. The f64 result is within a few
-//! 1e-14 of x^n relative (|y| ≤ 160), so rounding it to f32 gives the correctly rounded x^n
-//! except within that distance of a halfway point (tested against f64's `powf`).
+//! and e^(f·ln 2) of the rest f ∈ [−½, ½] (Taylor to f¹¹), both by Estrin's scheme. The f64
+//! result is within a few 1e-14 of x^n relative (|y| ≤ 160), so rounding it to f32 gives the
+//! correctly rounded x^n except within that distance of a halfway point (tested against
+//! f64's `powf`).
 
 /// x^n for x ∈ [0, 1] (or NaN) and finite n ≥ 0, as f32's `powf` defines it there: 1 where
 /// n = 0 (NaN included), 0 where x = 0 < n, NaN where x is NaN and n ≠ 0; otherwise the
