@@ -764,7 +764,10 @@ fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]
     // The plane first: where no lane meets it within its interval (shadow rays leaving the
     // quad itself), nothing more is computed.
     let (mut hit, lanes) = plane_lanes(n, c, p, t_hi, t);
-    if !hit[..lanes].contains(&true) {
+    // An OR over all lanes (those past `lanes` are false; those past `p.len` do not count
+    // in the result, so testing them changes nothing), which vectorises where `contains`
+    // stepped lane by lane.
+    if !hit.iter().fold(false, |a, &h| a | h) {
         return 0;
     }
     for j in 0..lanes {

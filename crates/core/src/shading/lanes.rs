@@ -136,16 +136,26 @@ pub fn add_light_terms_lanes<const N: usize>(
     }
     let mut f = [0.0f32; N];
     let mut lobes = [0.0f32; N];
-    if power.iter().any(|&p| p) {
+    // An OR over the lanes rather than `any`, whose wide load of the flags just stored lane
+    // group by lane group waited on those stores.
+    if power.iter().fold(false, |a, &p| a | p) {
         pow_lobe_lanes(&cos, &m.shininess, &mut lobes);
     }
-    for j in 0..N {
-        let lobe = if power[j] { lobes[j] } else { 0.0 };
-        let fj = match conv {
-            Convention::Physical => m.norm[j] * lobe,
-            Convention::Lecture => lobe,
-        };
-        f[j] = if spec[j] { fj } else { 0.0 };
+    // One loop per convention (a `match` inside the loop kept it from vectorising).
+    match conv {
+        Convention::Physical => {
+            for j in 0..N {
+                let lobe = if power[j] { lobes[j] } else { 0.0 };
+                let fj = m.norm[j] * lobe;
+                f[j] = if spec[j] { fj } else { 0.0 };
+            }
+        }
+        Convention::Lecture => {
+            for j in 0..N {
+                let lobe = if power[j] { lobes[j] } else { 0.0 };
+                f[j] = if spec[j] { lobe } else { 0.0 };
+            }
+        }
     }
     match conv {
         Convention::Physical => {
