@@ -700,12 +700,17 @@ impl Tracer<'_> {
             }
         }
         // `Shaded::total`: emission + ((ambient + diffuse) + specular) + mirror.
+        // Axis by axis over the lanes (vector operations), then point by point into `out`.
         let bg = self.scene.render.background;
+        let mut total = [[0.0f32; P]; 3];
+        for a in 0..3 {
+            for i in 0..P {
+                let c = emission[a][i] + (acc.ambient[a][i] + acc.diffuse[a][i] + acc.specular[a][i]) + mirror[a][i];
+                total[a][i] = if pl.live[i] { c } else { bg[a] };
+            }
+        }
         for (i, o) in out[..k].iter_mut().enumerate() {
-            let c: [f32; 3] = std::array::from_fn(|a| {
-                emission[a][i] + (acc.ambient[a][i] + acc.diffuse[a][i] + acc.specular[a][i]) + mirror[a][i]
-            });
-            *o = if pl.live[i] { Vec3::from_array(c) } else { bg };
+            *o = Vec3::new(total[0][i], total[1][i], total[2][i]);
         }
     }
 }
