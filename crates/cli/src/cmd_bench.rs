@@ -15,7 +15,8 @@ warm-up. obvhs (CWBVH) traces the same rays as a baseline; the ratio illum/obvhs
 illum/Embree ratio of each round, median over the rounds (JSON: embree_paired), is steadier on a machine whose \
 speed drifts than the ratio of two figures timed one after the other.\n\nillum runs on the widest instruction set the CPU has (baseline, avx2 or avx512; the report names it). ILLUM_SIMD=avx2 (or baseline) caps it, for every command: each renders the same bits.\n\nExamples:\n  \
 illum bench                          # scenes/bench-bunny.toml, all cores\n  illum bench --threads 1 --json\n  \
-illum bench --scene scenes/bench-sponza.toml\n  illum bench --threads 1 --split     # rays entering the mesh's box vs passing it")]
+illum bench --scene scenes/bench-sponza.toml\n  illum bench --threads 1 --split     # rays entering the mesh's box vs passing it\n  \
+illum bench --embree-quality high    # Embree's spatial-split builder (default: medium, its own default)")]
 pub struct Args {
     /// Scene to measure (default: scenes/bench-bunny.toml)
     #[arg(long)]
@@ -41,6 +42,25 @@ pub struct Args {
     /// cost goes
     #[arg(long)]
     split: bool,
+    /// Embree's build quality (with --features embree-baseline): medium, its default (binned
+    /// SAH, no splits), or high (its spatial-split builder; illum's build splits spatially)
+    #[arg(long, value_enum, default_value_t = EmbreeQuality::Medium)]
+    embree_quality: EmbreeQuality,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum EmbreeQuality {
+    Medium,
+    High,
+}
+
+impl EmbreeQuality {
+    fn name(self) -> &'static str {
+        match self {
+            EmbreeQuality::Medium => "medium",
+            EmbreeQuality::High => "high",
+        }
+    }
 }
 
 fn default_scene() -> PathBuf {
@@ -61,7 +81,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             (path, scene)
         }
     };
-    let opts = BenchOptions { threads: a.threads, runs: a.runs, ao_rays: 16, baseline: !a.no_baseline, split: a.split };
+    let opts = BenchOptions {
+        threads: a.threads,
+        runs: a.runs,
+        ao_rays: 16,
+        baseline: !a.no_baseline,
+        split: a.split,
+        embree_high_quality: a.embree_quality == EmbreeQuality::High,
+    };
     let r = bench::run(&scene, &opts).map_err(anyhow::Error::msg)?;
     if a.json {
         let mut s = format!(
@@ -87,6 +114,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                     o.build_s, o.primary_mrays, o.shadow_mrays, o.ao_mrays
                 );
             }
+        }
+        if r.embree.is_some() {
+            s += &format!(", \"embree_quality\": \"{}\"", a.embree_quality.name());
         }
         s += &format!(", \"primary_hits_only_mrays\": {:.3}", r.primary_hits_only_mrays);
         if let Some(p) = r.embree_paired {
@@ -215,6 +245,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     if r.embree.is_none() {
         println!("  (Embree: build with --features embree-baseline, needs libembree-dev)");
+    } else {
+        println!(
+            "  (Embree's build quality: {}; --embree-quality high is its spatial-split builder)",
+            a.embree_quality.name()
+        );
     }
     Ok(())
 }

@@ -40,11 +40,15 @@ pub struct BenchOptions {
     /// Also time the rays that enter the mesh's bounding box apart from those that pass it by
     /// ([`Split`]).
     pub split: bool,
+    /// Build Embree's tree at `RTC_BUILD_QUALITY_HIGH` (its spatial-split builder, as illum's
+    /// build splits spatially) instead of its default `MEDIUM` (plain binned SAH): feature
+    /// `embree-baseline`.
+    pub embree_high_quality: bool,
 }
 
 impl Default for BenchOptions {
     fn default() -> Self {
-        BenchOptions { threads: 0, runs: 5, ao_rays: 16, baseline: true, split: false }
+        BenchOptions { threads: 0, runs: 5, ao_rays: 16, baseline: true, split: false, embree_high_quality: false }
     }
 }
 
@@ -472,8 +476,19 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             };
             #[cfg(feature = "embree-baseline")]
             let embree = |p: &[BenchRay], s: &[BenchRay], a: &[BenchRay]| {
-                opts.baseline
-                    .then(|| crate::bench_embree::measure(&scene_triangles(scene), p, s, a, runs, threads, None).0)
+                opts.baseline.then(|| {
+                    crate::bench_embree::measure(
+                        &scene_triangles(scene),
+                        p,
+                        s,
+                        a,
+                        runs,
+                        threads,
+                        opts.embree_high_quality,
+                        None,
+                    )
+                    .0
+                })
             };
             #[cfg(not(feature = "embree-baseline"))]
             let embree = |_: &[BenchRay], _: &[BenchRay], _: &[BenchRay]| None;
@@ -549,6 +564,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                     &ao,
                     runs,
                     threads,
+                    opts.embree_high_quality,
                     Some(&frames),
                 )
             }) {
@@ -664,7 +680,7 @@ mod tests {
     fn split_classes_partition_the_rays_and_every_mesh_hit_enters_the_box() {
         let mut scene = displaced_sphere_scene(2000);
         (scene.render.width, scene.render.height) = (64, 36);
-        let opts = BenchOptions { threads: 1, runs: 5, ao_rays: 4, baseline: false, split: true };
+        let opts = BenchOptions { threads: 1, runs: 5, ao_rays: 4, baseline: false, split: true, ..Default::default() };
         let r = run(&scene, &opts).unwrap();
         let sp = r.split.expect("split requested");
         assert_eq!((sp.enter.0 + sp.pass.0, sp.enter.1 + sp.pass.1, sp.enter.2 + sp.pass.2), r.rays);

@@ -62,7 +62,8 @@ impl Drop for Pin {
 }
 
 /// Build time (median of `runs`, Embree's own TBB threads confined to `threads` cores, see
-/// [`Pin`]) and throughput on the three ray sets (traced on the calling rayon pool). With
+/// [`Pin`]; at `RTC_BUILD_QUALITY_HIGH` where `high_quality`, else at the default `MEDIUM`) and
+/// throughput on the three ray sets (traced on the calling rayon pool). With
 /// illum's frames, Embree's frames of each kind are timed in turn with illum's ([`paired`]),
 /// and the illum/Embree rate ratios come back too (illum's primary rays with distances alone
 /// against Embree's primary rays again).
@@ -73,6 +74,7 @@ pub fn measure(
     ao: &[BenchRay],
     runs: usize,
     threads: usize,
+    high_quality: bool,
     illum: Option<&Frames>,
 ) -> (Throughput, Option<Paired>) {
     let pin = Pin::first_cpus(threads);
@@ -98,15 +100,24 @@ pub fn measure(
         g.commit();
         g
     };
-    let build_s = time(runs, || {
+    // Embree 3's default (`MEDIUM`) static builder is binned SAH without splits; `HIGH` is its
+    // spatial-split builder (`BVH8Triangle4SceneBuilderFastSpatialSAH`).
+    let new_scene = || {
         let mut scene = Scene::new(&device);
+        if high_quality {
+            // SAFETY: the scene's own live handle, before its commit.
+            unsafe { embree::sys::rtcSetSceneBuildQuality(scene.handle(), embree::BuildQuality::HIGH) };
+        }
         scene.attach_geometry(make_mesh());
+        scene
+    };
+    let build_s = time(runs, || {
+        let scene = new_scene();
         let c = scene.commit();
         std::hint::black_box(&c);
         1
     });
-    let mut scene = Scene::new(&device);
-    scene.attach_geometry(make_mesh());
+    let scene = new_scene();
     let committed = scene.commit();
     drop(pin);
     let closest = |rays: &[BenchRay]| {
