@@ -107,14 +107,9 @@ pub fn basis(n: Vec3) -> (Vec3, Vec3) {
 }
 
 /// Cosine-weighted direction on the hemisphere around unit `n` (Malley's method):
-/// pdf = cos θ / π per steradian.
+/// pdf = cos θ / π per steradian ([`illum_core::shading::lambert::sample_lambert`]).
 pub fn cosine_hemisphere(n: Vec3, u: Vec2) -> Vec3 {
-    let r = u.x.sqrt();
-    let phi = 2.0 * std::f32::consts::PI * u.y;
-    let (x, y) = (r * phi.cos(), r * phi.sin());
-    let z = (1.0 - u.x).max(0.0).sqrt();
-    let (t, b) = basis(n);
-    (t * x + b * y + n * z).normalize()
+    illum_core::shading::lambert::sample_lambert(n, u)
 }
 
 #[cfg(test)]

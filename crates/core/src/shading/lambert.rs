@@ -5,6 +5,8 @@
 
 use glam::{Vec2, Vec3};
 
+use super::basis;
+#[cfg(any(doc, test))]
 use super::{pdf_cos_power, sample_cos_power};
 
 /// f_d = ρd/π, independent of direction.
@@ -14,19 +16,52 @@ pub fn lambert_f(rho_d: Vec3) -> Vec3 {
 }
 
 /// L cosine-weighted around N from u ∈ [0, 1)²; its pdf is [`pdf_lambert`].
+///
+/// [`sample_cos_power`]'s mapping at n = 1, cos α = (1 − u.x)^(1/2) and φ = 2π·u.y, in closed
+/// form (Malley's method: √u.x is the radius on the unit disk, lifted to the hemisphere):
+/// cos α = √(1 − u.x), sin α = √u.x. The general form's logarithm and `exp_m1` took a fifth of
+/// the path tracer's time on a glossy scene.
 pub fn sample_lambert(n: Vec3, u: Vec2) -> Vec3 {
-    sample_cos_power(n, 1.0, u)
+    let r = u.x.sqrt();
+    let phi = 2.0 * std::f32::consts::PI * u.y;
+    let (x, y) = (r * phi.cos(), r * phi.sin());
+    let z = (1.0 - u.x).max(0.0).sqrt();
+    let (t, b) = basis(n);
+    (t * x + b * y + n * z).normalize()
 }
 
-/// pdf of [`sample_lambert`]: max(N·L, 0)/π, 1/sr.
+/// pdf of [`sample_lambert`]: max(N·L, 0)/π, 1/sr ([`pdf_cos_power`] at n = 1, without its
+/// power).
 pub fn pdf_lambert(n: Vec3, l: Vec3) -> f32 {
-    pdf_cos_power(n.dot(l), 1.0)
+    let c = n.dot(l);
+    if c <= 0.0 {
+        0.0
+    } else {
+        c.min(1.0) * std::f32::consts::FRAC_1_PI
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::chi2::{chi2_lobe_test, Window, INCIDENCE_DEG};
     use super::*;
+
+    #[test]
+    fn lambert_sampling_is_the_cos_power_mapping_at_n_1() {
+        let n = Vec3::new(0.3, -0.5, 0.8).normalize();
+        for i in 0..64 {
+            for j in 0..64 {
+                let u = Vec2::new(i as f32 / 64.0, (j as f32 + 0.5) / 64.0);
+                let (a, b) = (sample_lambert(n, u), sample_cos_power(n, 1.0, u));
+                assert!((a - b).length() < 1e-5, "u = {u}: {a} vs {b}");
+            }
+        }
+        for c in [-1.0f32, -0.1, 0.0, 1e-6, 0.3, 0.9, 1.0] {
+            let l = Vec3::new((1.0 - c * c).max(0.0).sqrt(), 0.0, c);
+            let (a, b) = (pdf_lambert(Vec3::Z, l), pdf_cos_power(Vec3::Z.dot(l), 1.0));
+            assert!((a - b).abs() <= 1e-6 * b, "cos {c}: {a} vs {b}");
+        }
+    }
 
     #[test]
     fn lambert_sampling_matches_its_pdf_chi_squared() {
