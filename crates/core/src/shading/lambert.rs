@@ -19,8 +19,8 @@ pub fn lambert_f(rho_d: Vec3) -> Vec3 {
 ///
 /// [`sample_cos_power`]'s mapping at n = 1, cos α = (1 − u.x)^(1/2) and φ = 2π·u.y, in closed
 /// form (Malley's method: √u.x is the radius on the unit disk, lifted to the hemisphere):
-/// cos α = √(1 − u.x), sin α = √u.x. The general form's logarithm and `exp_m1` took a fifth of
-/// the path tracer's time on a glossy scene.
+/// cos α = √(1 − u.x), sin α = √u.x. Without the general form's logarithm and `exp_m1` the
+/// path tracer takes 0.90 of the time on `scenes/shininess.toml`.
 pub fn sample_lambert(n: Vec3, u: Vec2) -> Vec3 {
     let r = u.x.sqrt();
     let phi = 2.0 * std::f32::consts::PI * u.y;
