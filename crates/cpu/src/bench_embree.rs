@@ -67,6 +67,7 @@ impl Drop for Pin {
 /// illum's frames, Embree's frames of each kind are timed in turn with illum's ([`paired`]),
 /// and the illum/Embree rate ratios come back too (illum's primary rays with distances alone
 /// against Embree's primary rays again).
+#[allow(clippy::too_many_arguments)] // the bench's own inputs, passed through
 pub fn measure(
     tris: &[[Vec3; 3]],
     primary: &[BenchRay],
