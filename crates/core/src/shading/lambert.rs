@@ -6,8 +6,6 @@
 use glam::{Vec2, Vec3};
 
 use super::basis;
-#[cfg(any(doc, test))]
-use super::{pdf_cos_power, sample_cos_power};
 
 /// f_d = ρd/π, independent of direction.
 #[inline]
@@ -17,10 +15,10 @@ pub fn lambert_f(rho_d: Vec3) -> Vec3 {
 
 /// L cosine-weighted around N from u ∈ [0, 1)²; its pdf is [`pdf_lambert`].
 ///
-/// [`sample_cos_power`]'s mapping at n = 1, cos α = (1 − u.x)^(1/2) and φ = 2π·u.y, in closed
-/// form (Malley's method: √u.x is the radius on the unit disk, lifted to the hemisphere):
-/// cos α = √(1 − u.x), sin α = √u.x. Without the general form's logarithm and `exp_m1` the
-/// path tracer takes 0.90 of the time on `scenes/shininess.toml`.
+/// [`sample_cos_power`](super::sample_cos_power)'s mapping at n = 1, cos α = (1 − u.x)^(1/2)
+/// and φ = 2π·u.y, in closed form (Malley's method: √u.x is the radius on the unit disk,
+/// lifted to the hemisphere): cos α = √(1 − u.x), sin α = √u.x. Without the general form's
+/// logarithm and `exp_m1` the path tracer takes 0.90 of the time on `scenes/shininess.toml`.
 pub fn sample_lambert(n: Vec3, u: Vec2) -> Vec3 {
     let r = u.x.sqrt();
     let phi = 2.0 * std::f32::consts::PI * u.y;
@@ -30,8 +28,8 @@ pub fn sample_lambert(n: Vec3, u: Vec2) -> Vec3 {
     (t * x + b * y + n * z).normalize()
 }
 
-/// pdf of [`sample_lambert`]: max(N·L, 0)/π, 1/sr ([`pdf_cos_power`] at n = 1, without its
-/// power).
+/// pdf of [`sample_lambert`]: max(N·L, 0)/π, 1/sr ([`pdf_cos_power`](super::pdf_cos_power)
+/// at n = 1, without its power).
 pub fn pdf_lambert(n: Vec3, l: Vec3) -> f32 {
     let c = n.dot(l);
     if c <= 0.0 {
@@ -44,6 +42,7 @@ pub fn pdf_lambert(n: Vec3, l: Vec3) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::super::chi2::{chi2_lobe_test, Window, INCIDENCE_DEG};
+    use super::super::{pdf_cos_power, sample_cos_power};
     use super::*;
 
     #[test]
