@@ -19,7 +19,9 @@
 //! Packets"; Embree's BVH8): each wide node takes a binary node's children
 //! and repeatedly opens the interior child of largest surface area until it
 //! has eight. That cuts the chain of dependent node fetches per ray, which is
-//! what bounds single-ray traversal, by about 3x.
+//! what bounds single-ray traversal, by about 3x. A kid left over with two
+//! leaves of at most [`MAX_LEAF`] triangles together becomes one leaf, not a
+//! wide node of two children.
 //!
 //! Layout ([`super::wide`]): 256-byte nodes with the eight child boxes
 //! struct-of-arrays, depth-first; leaf triangles reordered into leaf order in
@@ -2477,10 +2479,19 @@ impl Collapse<'_> {
         let mut out = Node8::EMPTY;
         for (k, c) in kids[..len].iter().enumerate() {
             let (child, n) = if c.is_leaf() {
-                self.leaf(c)
+                self.leaf(&[*c])
             } else {
                 let [l, r] = self.pairs[c.a as usize];
-                (self.node(&[l, r]), 0)
+                if l.is_leaf() && r.is_leaf() && (l.n + r.n) as usize <= MAX_LEAF {
+                    // A kid of two small leaves, left over once this node is full, would be
+                    // a wide node of two children: a fetch of its own on the way to them. It
+                    // is one leaf instead, its box the kid's (two blocks are one 8-lane test).
+                    // A third of the 1M sphere's and Sponza's wide nodes were such; the tree
+                    // is 11–12 % smaller and single rays 2–5 % faster there (docs/performance.md).
+                    self.leaf(&[l, r])
+                } else {
+                    (self.node(&[l, r]), 0)
+                }
             };
             out.set_child(k, c.min, c.max, child, n);
         }
@@ -2488,19 +2499,23 @@ impl Collapse<'_> {
         idx as u32
     }
 
-    /// Emits the blocks of a binary leaf; returns the first one's index and the number of
-    /// distinct triangles stored.
-    fn leaf(&mut self, n: &Node) -> (u32, u32) {
+    /// Emits the blocks of one leaf holding the references of the binary leaves `parts` (at
+    /// most [`MAX_LEAF`] in all); returns the first block's index and the number of distinct
+    /// triangles stored.
+    fn leaf(&mut self, parts: &[Node]) -> (u32, u32) {
         self.leaves += 1;
         let first = self.blocks.len();
         // A pre-split triangle's pieces may share a leaf: it is stored once (no allocation:
         // a leaf holds at most MAX_LEAF references).
-        let refs = &self.refs[n.a as usize..(n.a + n.n) as usize];
         let mut buf = [0u32; MAX_LEAF];
-        for (d, r) in buf.iter_mut().zip(refs) {
-            *d = r.idx();
+        let mut m = 0;
+        for p in parts {
+            for r in &self.refs[p.a as usize..(p.a + p.n) as usize] {
+                buf[m] = r.idx();
+                m += 1;
+            }
         }
-        let all = &mut buf[..refs.len()];
+        let all = &mut buf[..m];
         all.sort_unstable();
         let mut len = 0;
         for i in 0..all.len() {
