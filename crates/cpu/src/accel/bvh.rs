@@ -3895,6 +3895,31 @@ mod tests {
     }
 
     #[test]
+    fn no_wide_node_is_just_two_small_leaves_under_a_full_one() {
+        // The collapse stores such a kid as one leaf (`Collapse::node`); a full node's
+        // interior child never holds only two leaves of at most MAX_LEAF triangles together.
+        for tris in [uv_sphere(100, 200), icosphere(5).0] {
+            let bvh = Bvh::build(&tris);
+            bvh.validate().unwrap();
+            let used = |n: &Node8| (0..WIDTH).filter(|&k| n.b[0][0][k] != f32::INFINITY).count();
+            let (mut checked, mut stack) = (0, vec![0usize]);
+            while let Some(i) = stack.pop() {
+                let node = &bvh.nodes[i];
+                for k in (0..used(node)).filter(|&k| node.count[k] == 0) {
+                    let c = &bvh.nodes[node.child[k] as usize];
+                    if used(node) == WIDTH && used(c) == 2 && c.count[..2].iter().all(|&n| n > 0) {
+                        let sum = c.count[0] + c.count[1];
+                        assert!(sum as usize > MAX_LEAF, "node {}: a two-leaf kid of {sum} triangles", node.child[k]);
+                    }
+                    checked += 1;
+                    stack.push(node.child[k] as usize);
+                }
+            }
+            assert!(checked > 100, "{checked} interior children");
+        }
+    }
+
+    #[test]
     fn small_node_bound_only_decides_leaves_the_sweep_decides() {
         // Nodes of 2–4 references of every shape: tiny far-apart boxes (the sweep splits
         // them), large overlapping ones (leaves), and in between; the node decided with the
