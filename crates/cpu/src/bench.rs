@@ -319,7 +319,7 @@ fn occluded_packets(world: &World, rays: &[BenchRay], coherent: bool) -> usize {
                     packet.set(i, r.origin, r.dir, 0.0, r.t_max);
                 }
                 packet.len = p.len();
-                let all = u32::MAX >> (32 - p.len());
+                let all = crate::accel::Mask::MAX >> (crate::accel::PACKET - p.len());
                 let hit = if coherent {
                     world.occluded_lanes_coherent(&packet, all)
                 } else {

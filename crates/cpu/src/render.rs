@@ -16,11 +16,12 @@ use crate::trace::Tracer;
 use crate::world::World;
 
 const TILE: u32 = 16; // pixels; small enough to balance 2–64 threads, large enough to amortise
-/// Camera rays go out in BLOCK_W×BLOCK_H pixel blocks of a tile, one packet each (32 =
-/// PACKET rays at one sample per pixel; 8×4 rather than 4×4: the shadow packets of the bigger
-/// block traced 7 % faster, measured on bench-bunny).
+/// Camera rays go out in BLOCK_W×BLOCK_H pixel blocks of a tile, one packet each (64 =
+/// PACKET rays at one sample per pixel; 8×4 rather than 4×4 when packets were 32: the shadow
+/// packets of the bigger block traced 7 % faster, measured on bench-bunny; 8×8 with packets
+/// of 64, see `PACKET`).
 pub const BLOCK_W: u32 = 8;
-pub const BLOCK_H: u32 = 4;
+pub const BLOCK_H: u32 = 8;
 
 #[derive(Default)]
 pub struct RenderOptions<'a> {

@@ -210,7 +210,7 @@ impl<'a> Tracer<'a> {
     fn occlusion_block(
         &self,
         pl: &PointLanes<{ crate::accel::PACKET }>,
-        need: u32,
+        need: crate::accel::Mask,
         rngs: &mut [Rng],
         rays: &mut u64,
     ) -> [f32; crate::accel::PACKET] {
@@ -422,9 +422,9 @@ impl<'a> Tracer<'a> {
                         f32::INFINITY
                     };
                 }
-                let mut cast = 0u32;
+                let mut cast: crate::accel::Mask = 0;
                 for (j, &f) in faces.iter().enumerate() {
-                    cast |= u32::from(f) << j;
+                    cast |= crate::accel::Mask::from(f) << j;
                 }
                 *rays += cast.count_ones() as u64;
                 match cast.count_ones() {
@@ -432,7 +432,7 @@ impl<'a> Tracer<'a> {
                     1 => {
                         let i = cast.trailing_zeros() as usize;
                         let hit = self.world.occluded(packet.origin(i), packet.dir(i), 0.0, packet.t_max[i]);
-                        u32::from(hit) << i
+                        crate::accel::Mask::from(hit) << i
                     }
                     _ => self.world.occluded_lanes_coherent(&packet, cast),
                 }
@@ -596,7 +596,7 @@ impl Tracer<'_> {
         let ends = |mat: &Material| {
             !self.world.emitters.is_empty() || (mat.mirror != Vec3::ZERO && 0 < self.scene.render.max_depth)
         };
-        let mut end = 0u32;
+        let mut end: crate::accel::Mask = 0;
         let first = hits.material[(hits.hit.trailing_zeros() as usize).min(P - 1)];
         let mut uniform = true;
         for i in 0..P {
@@ -627,7 +627,7 @@ impl Tracer<'_> {
                 for a in 0..3 {
                     emission[a][i] = mat.emission[a];
                 }
-                end |= u32::from(ends(mat)) << i;
+                end |= crate::accel::Mask::from(ends(mat)) << i;
             }
         }
         // `shade_begin`: V = −dir, both normals turned to the viewer, emission from the front.
@@ -648,12 +648,13 @@ impl Tracer<'_> {
         }
         let lane = |x: &[[f32; P]; 3], i: usize| Vec3::new(x[0][i], x[1][i], x[2][i]);
         if self.e_a != Vec3::ZERO {
-            let mut need = 0u32;
+            let mut need: crate::accel::Mask = 0;
             let mut m = hits.hit;
             while m != 0 {
                 let i = m.trailing_zeros() as usize;
                 m &= m - 1;
-                need |= u32::from(self.scene.materials[hits.material[i] as usize].ambient != Vec3::ZERO) << i;
+                need |= crate::accel::Mask::from(self.scene.materials[hits.material[i] as usize].ambient != Vec3::ZERO)
+                    << i;
             }
             let a = self.occlusion_block(&pl, need, rngs, rays);
             let mut m = need;

@@ -5,7 +5,7 @@
 use glam::{Vec2, Vec3};
 use illum_core::scene::{Scene, Shape};
 
-use crate::accel::{Bvh, Ray, RayPacket, TriHit, PACKET};
+use crate::accel::{Bvh, Mask, Ray, RayPacket, TriHit, PACKET};
 
 /// `Hit::light` of a surface that is not an area light.
 pub const NO_LIGHT: u32 = u32::MAX;
@@ -59,7 +59,7 @@ struct Plane {
 #[derive(Clone, Copy)]
 #[repr(C, align(32))]
 pub struct HitLanes {
-    pub hit: u32,
+    pub hit: Mask,
     pub t: [f32; PACKET],
     pub p: [[f32; PACKET]; 3],
     pub ng: [[f32; PACKET]; 3],
@@ -392,7 +392,7 @@ impl World {
         // `triangle_hit` lane by lane up to the shading normal's interpolation; its
         // normalisation and turn towards `ng` then for all lanes at once (ray by ray, a square
         // root and a division each took a tenth of Sponza's camera-ray time).
-        let mut tri_lanes = 0u32;
+        let mut tri_lanes: Mask = 0;
         for (i, h) in tri.iter().enumerate() {
             if let Some(h) = h {
                 hits.set(i, &self.triangle_record(h));
@@ -408,34 +408,34 @@ impl World {
     /// bit `i` of the result is exactly `occluded` of ray `i` on its interval. The analytic
     /// shapes are tested ray by ray, the BVH with the rays they leave open as one packet
     /// ([`Bvh::occluded_packet`]).
-    pub fn occluded_packet(&self, rays: &RayPacket) -> u32 {
-        self.occluded_lanes(rays, if rays.len == 0 { 0 } else { u32::MAX >> (32 - rays.len) })
+    pub fn occluded_packet(&self, rays: &RayPacket) -> Mask {
+        self.occluded_lanes(rays, if rays.len == 0 { 0 } else { Mask::MAX >> (PACKET - rays.len) })
     }
 
     /// [`World::occluded_packet`] of the lanes in `active` (all below `rays.len`); other
     /// lanes' bits are 0.
     #[inline(always)]
-    pub fn occluded_lanes(&self, rays: &RayPacket, active: u32) -> u32 {
+    pub fn occluded_lanes(&self, rays: &RayPacket, active: Mask) -> Mask {
         self.occluded_lanes_with::<false>(rays, active)
     }
 
     /// [`World::occluded_lanes`] for rays that converge (shadow rays of a block towards one
     /// light, [`Bvh::occluded_packet_coherent`]): the same answers.
     #[inline(always)]
-    pub fn occluded_lanes_coherent(&self, rays: &RayPacket, active: u32) -> u32 {
+    pub fn occluded_lanes_coherent(&self, rays: &RayPacket, active: Mask) -> Mask {
         self.occluded_lanes_with::<true>(rays, active)
     }
 
     #[inline(always)]
-    fn occluded_lanes_with<const COHERENT: bool>(&self, rays: &RayPacket, active: u32) -> u32 {
-        let mut blocked = 0u32;
+    fn occluded_lanes_with<const COHERENT: bool>(&self, rays: &RayPacket, active: Mask) -> Mask {
+        let mut blocked: Mask = 0;
         if !self.spheres.is_empty() {
             let mut m = active;
             while m != 0 {
                 let i = m.trailing_zeros() as usize;
                 m &= m - 1;
                 let hit = self.sphere_blocks(rays.origin(i), rays.dir(i), rays.t_min[i], rays.t_max[i]);
-                blocked |= u32::from(hit) << i;
+                blocked |= Mask::from(hit) << i;
             }
         }
         let (mut t, mut pt) = ([0.0f32; PACKET], [[0.0f32; PACKET]; 3]);
@@ -759,7 +759,7 @@ fn intersect_sphere(c: Vec3, r: f32, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -
 /// `intersect_quad`'s operations lane by lane (glam's dot and cross written out in its order).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lanes of several arrays in step
-fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET], pt: &mut [[f32; PACKET]; 3]) -> u32 {
+fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET], pt: &mut [[f32; PACKET]; 3]) -> Mask {
     let (n, c, e1, e2) = (q.n_scaled, q.corner, q.edge1, q.edge2);
     // The plane first: where no lane meets it within its interval (shadow rays leaving the
     // quad itself), nothing more is computed.
@@ -795,7 +795,7 @@ fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]
 /// lanes at once; the other lanes keep theirs.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lanes of several arrays in step
-fn turn_normals(hits: &mut HitLanes, lanes: u32) {
+fn turn_normals(hits: &mut HitLanes, lanes: Mask) {
     for j in 0..PACKET {
         let (x, y, z) = (hits.ns[0][j], hits.ns[1][j], hits.ns[2][j]);
         let (gx, gy, gz) = (hits.ng[0][j], hits.ng[1][j], hits.ng[2][j]);
@@ -823,7 +823,7 @@ fn turn_normals(hits: &mut HitLanes, lanes: u32) {
 /// `p.len` never), and their `t`, by exactly `closest_plane`'s and `plane_blocks`' operations
 /// lane by lane ([`plane_lanes`]).
 #[inline(always)]
-fn plane_all(pl: &Plane, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]) -> u32 {
+fn plane_all(pl: &Plane, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]) -> Mask {
     lane_mask(&plane_lanes(pl.normal, pl.point, p, t_hi, t).0, p.len)
 }
 
@@ -854,12 +854,12 @@ fn plane_lanes(
 
 /// Bit `j` for each true `hit[j]` below `len`.
 #[inline(always)]
-fn lane_mask(hit: &[bool; PACKET], len: usize) -> u32 {
-    let mut m = 0u32;
+fn lane_mask(hit: &[bool; PACKET], len: usize) -> Mask {
+    let mut m: Mask = 0;
     for (j, &h) in hit.iter().enumerate() {
-        m |= u32::from(h) << j;
+        m |= Mask::from(h) << j;
     }
-    m & if len == 0 { 0 } else { u32::MAX >> (32 - len) }
+    m & if len == 0 { 0 } else { Mask::MAX >> (PACKET - len) }
 }
 
 impl Plane {

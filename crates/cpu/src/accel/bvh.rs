@@ -257,8 +257,16 @@ struct Entry {
     t: f32,
 }
 
-/// Rays in a packet ([`Bvh::intersect_packet`]).
-pub const PACKET: usize = 32;
+/// Rays in a packet ([`Bvh::intersect_packet`]). 64 rather than 32 (session 19, paired
+/// against Embree in the same process): camera rays 0.74–0.76 → 0.82–0.84 of Embree's on
+/// Sponza and the 1M sphere, Sponza's AO rays 1.05–1.11 → 1.29–1.34, the sphere's AO
+/// 0.84–0.88 → 0.90–0.95; shadow rays unchanged. Embree's coherent stream also walks 64 rays
+/// at a time. A multiple of 16 (the AVX-512 lane loops).
+pub const PACKET: usize = 64;
+const _: () = assert!(PACKET % 16 == 0 && PACKET <= Mask::BITS as usize);
+
+/// A set of a packet's rays (bit `i`: lane `i`).
+pub type Mask = u64;
 
 /// Per-ray state of a packet ([`Bvh::intersect_packet`], [`Bvh::occluded_packet`]): each
 /// ray's own test constants, and the slab-test constants struct-of-arrays (one lane a ray) for
@@ -271,14 +279,14 @@ struct Packet {
     /// tests that ray alone ([`Bvh::children`]): packets whose rays stay together never do.
     tr: std::cell::UnsafeCell<[MaybeUninit<TravRay>; PACKET]>,
     /// The rays whose `tr` is written.
-    tr_built: std::cell::Cell<u32>,
+    tr_built: std::cell::Cell<Mask>,
     /// The rays' slab-test constants by lane; for closest hits `lanes.t_max` is each ray's
     /// current `t_hi` (its best hit so far).
     lanes: RayLanes,
     /// The rays in the triangle test's sheared space by lanes (one ray's [`RaySpace`] read
     /// back by [`SpaceLanes::ray`]).
     space: SpaceLanes,
-    valid: u32,
+    valid: Mask,
     /// The bundle's interval bound, where its rays share direction signs (and with them
     /// which plane of each axis is near, so that the lanes can be tested together).
     ia: Option<IaBundle>,
@@ -364,7 +372,7 @@ struct RayLanes {
 struct SpaceLanes {
     org: [[f32; PACKET]; 3],
     shear: [[f32; PACKET]; 3],
-    by_axes: [u32; 6],
+    by_axes: [Mask; 6],
     /// Each ray's axes combination ([`axes_of`]), the index of `by_axes` it is in.
     axes: [u32; PACKET],
 }
@@ -427,7 +435,7 @@ struct BestLanes {
     prim: [u32; PACKET],
     u: [f32; PACKET],
     v: [f32; PACKET],
-    found: u32,
+    found: Mask,
 }
 
 impl BestLanes {
@@ -449,10 +457,17 @@ impl BestLanes {
 }
 
 /// Whether a leaf of `n` triangles is cheaper tested triangle by triangle against the rays'
-/// lanes (a test per triangle and 8-lane group holding a ray) than ray by ray (a test per ray).
+/// lanes (a test per triangle and lane group holding a ray: 16 lanes where `Z`, inside the
+/// `_avx512` traversals, else 8) than ray by ray (a test per ray). Counting the 16-lane
+/// groups under AVX-512 (session 19, in process): camera rays 0.949–0.967 of the time, shadow
+/// rays 0.955 (the sphere) and 0.961 (Sponza), the bunny's 1.006.
 #[inline(always)]
-fn lane_leaf_pays(rays: u32, n: u32) -> bool {
-    let groups = (0..PACKET as u32 / 8).filter(|g| (rays >> (8 * g)) & 0xFF != 0).count() as u32;
+fn lane_leaf_pays<const Z: bool>(rays: Mask, n: u32) -> bool {
+    let groups = if Z {
+        (0..PACKET as u32 / 16).filter(|g| (rays >> (16 * g)) & 0xFFFF != 0).count() as u32
+    } else {
+        (0..PACKET as u32 / 8).filter(|g| (rays >> (8 * g)) & 0xFF != 0).count() as u32
+    };
     n * groups * LANE_LEAF_NUM <= rays.count_ones() * LANE_LEAF_DEN
 }
 const LANE_LEAF_NUM: u32 = 1;
@@ -488,23 +503,23 @@ impl RayLanes {
     /// The lanes of `mask` whose `t_max` is not below `t` (all of them where `t` is NaN), and
     /// the greatest `t_max` among them (-inf for none).
     #[inline(always)]
-    fn reaching<const AVX2: bool>(&self, mask: u32, t: f32) -> (u32, f32) {
+    fn reaching<const AVX2: bool>(&self, mask: Mask, t: f32) -> (Mask, f32) {
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
             use std::arch::x86_64::*;
             // SAFETY: AVX2 = true only inside the `_avx2` traversals; `RayLanes` is 32-byte
-            // aligned and each row 128 bytes.
+            // aligned and each row PACKET (a multiple of 8) lanes.
             return unsafe {
                 let tv = _mm256_set1_ps(t);
                 let bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
-                let mut m = 0u32;
+                let mut m: Mask = 0;
                 let mut hi = _mm256_set1_ps(f32::NEG_INFINITY);
                 for h in 0..PACKET / 8 {
                     let tm = _mm256_load_ps(self.t_max.as_ptr().add(8 * h));
                     let sel =
                         _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32((mask >> (8 * h)) as i32), bit), bit);
                     let keep = _mm256_and_ps(_mm256_cmp_ps::<_CMP_NLT_UQ>(tm, tv), _mm256_castsi256_ps(sel));
-                    m |= (_mm256_movemask_ps(keep) as u32) << (8 * h);
+                    m |= (_mm256_movemask_ps(keep) as u8 as Mask) << (8 * h);
                     hi = _mm256_max_ps(hi, _mm256_blendv_ps(_mm256_set1_ps(f32::NEG_INFINITY), tm, keep));
                 }
                 let q = _mm_max_ps(_mm256_castps256_ps128(hi), _mm256_extractf128_ps::<1>(hi));
@@ -528,7 +543,7 @@ impl RayLanes {
 
     /// The least `t_min` and greatest `t_max` of the lanes in `mask`.
     #[inline(always)]
-    fn t_bounds(&self, mask: u32) -> (f32, f32) {
+    fn t_bounds(&self, mask: Mask) -> (f32, f32) {
         let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
         let mut m = mask;
         while m != 0 {
@@ -552,11 +567,16 @@ impl RayLanes {
 
     /// Which rays of the lanes hit child `k` of `n` (near planes per `near`, shared by every
     /// lane): each lane computes exactly what [`TravRay::test8`] computes for its ray, in the
-    /// same order, so the mask is the rays' own single-ray masks for that child.
+    /// same order, so the mask is the rays' own single-ray masks for that child. Lane groups
+    /// holding none of `rays` are skipped (their bits are 0; with 64-ray packets, any-hit
+    /// packets thin out: the sphere's AO rays 0.95–0.97 of the time, Sponza's shadow rays 0.974).
     #[inline(always)]
-    fn test_child(&self, n: &Node8, k: usize, near: [usize; 3]) -> u32 {
+    fn test_child(&self, n: &Node8, k: usize, near: [usize; 3], rays: Mask) -> Mask {
         let mut mask = 0;
         for q in 0..PACKET / 4 {
+            if (rays >> (4 * q)) & 0xF == 0 {
+                continue;
+            }
             let r = q * 4..q * 4 + 4;
             let mut tn = Vec4::from_slice(&self.t_min[r.clone()]);
             let mut tf = Vec4::from_slice(&self.t_max[r.clone()]);
@@ -569,7 +589,7 @@ impl RayLanes {
                 tn = Vec4::select(t0.cmpgt(tn), t0, tn);
                 tf = Vec4::select(t1.cmplt(tf), t1, tf);
             }
-            mask |= tn.cmple(tf).bitmask() << (q * 4);
+            mask |= Mask::from(tn.cmple(tf).bitmask()) << (q * 4);
         }
         mask
     }
@@ -581,12 +601,15 @@ impl RayLanes {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline]
-    unsafe fn test_child_avx2(&self, n: &Node8, k: usize, near: [usize; 3]) -> u32 {
+    unsafe fn test_child_avx2(&self, n: &Node8, k: usize, near: [usize; 3], rays: Mask) -> Mask {
         use std::arch::x86_64::*;
         let mut mask = 0;
         for h in 0..PACKET / 8 {
-            // SAFETY: `RayLanes` is 32-byte aligned and every row is 64 bytes, so each
-            // 8-lane half starts on a 32-byte boundary.
+            if (rays >> (8 * h)) & 0xFF == 0 {
+                continue;
+            }
+            // SAFETY: `RayLanes` is 32-byte aligned and every row PACKET (a multiple of 8)
+            // lanes, so each 8-lane group starts on a 32-byte boundary.
             unsafe {
                 let mut tn = _mm256_load_ps(self.t_min.as_ptr().add(8 * h));
                 let mut tf = _mm256_load_ps(self.t_max.as_ptr().add(8 * h));
@@ -600,7 +623,7 @@ impl RayLanes {
                     tn = _mm256_max_ps(t0, tn);
                     tf = _mm256_min_ps(t1, tf);
                 }
-                mask |= (_mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32) << (8 * h);
+                mask |= (_mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u8 as Mask) << (8 * h);
             }
         }
         mask
@@ -622,7 +645,8 @@ impl RayLanes {
         near: [usize; 3],
         on: [f32; 3],
         of: [f32; 3],
-    ) -> u32 {
+        rays: Mask,
+    ) -> Mask {
         use std::arch::x86_64::*;
         // Element by element, not with array `map` (see `Tri4::candidates8_avx2`).
         let dn = |a: usize| _mm256_set1_ps(n.b[a][near[a]][k] - on[a]);
@@ -630,6 +654,9 @@ impl RayLanes {
         let (dn, df) = ([dn(0), dn(1), dn(2)], [df(0), df(1), df(2)]);
         let mut mask = 0;
         for h in 0..PACKET / 8 {
+            if (rays >> (8 * h)) & 0xFF == 0 {
+                continue;
+            }
             // SAFETY: as in `test_child_avx2`.
             unsafe {
                 let mut tn = _mm256_load_ps(self.t_min.as_ptr().add(8 * h));
@@ -639,7 +666,7 @@ impl RayLanes {
                     tn = _mm256_max_ps(_mm256_mul_ps(dn[a], inv), tn);
                     tf = _mm256_min_ps(_mm256_mul_ps(df[a], inv), tf);
                 }
-                mask |= (_mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32) << (8 * h);
+                mask |= (_mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u8 as Mask) << (8 * h);
             }
         }
         mask
@@ -652,11 +679,14 @@ impl RayLanes {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
     #[inline]
-    unsafe fn test_child_avx512(&self, n: &Node8, k: usize, near: [usize; 3]) -> u32 {
+    unsafe fn test_child_avx512(&self, n: &Node8, k: usize, near: [usize; 3], rays: Mask) -> Mask {
         use std::arch::x86_64::*;
         let mut mask = 0;
         for h in 0..PACKET / 16 {
-            // SAFETY: every row is 128 bytes, read unaligned.
+            if (rays >> (16 * h)) & 0xFFFF == 0 {
+                continue;
+            }
+            // SAFETY: every row is PACKET (a multiple of 16) lanes, read unaligned.
             unsafe {
                 let mut tn = _mm512_loadu_ps(self.t_min.as_ptr().add(16 * h));
                 let mut tf = _mm512_loadu_ps(self.t_max.as_ptr().add(16 * h));
@@ -671,7 +701,7 @@ impl RayLanes {
                     tn = _mm512_max_ps(t0, tn);
                     tf = _mm512_min_ps(t1, tf);
                 }
-                mask |= (_mm512_cmp_ps_mask::<_CMP_LE_OQ>(tn, tf) as u32) << (16 * h);
+                mask |= Mask::from(_mm512_cmp_ps_mask::<_CMP_LE_OQ>(tn, tf)) << (16 * h);
             }
         }
         mask
@@ -691,13 +721,17 @@ impl RayLanes {
         near: [usize; 3],
         on: [f32; 3],
         of: [f32; 3],
-    ) -> u32 {
+        rays: Mask,
+    ) -> Mask {
         use std::arch::x86_64::*;
         let dn = |a: usize| _mm512_set1_ps(n.b[a][near[a]][k] - on[a]);
         let df = |a: usize| _mm512_set1_ps(n.b[a][1 - near[a]][k] - of[a]);
         let (dn, df) = ([dn(0), dn(1), dn(2)], [df(0), df(1), df(2)]);
         let mut mask = 0;
         for h in 0..PACKET / 16 {
+            if (rays >> (16 * h)) & 0xFFFF == 0 {
+                continue;
+            }
             // SAFETY: as in `test_child_avx512`.
             unsafe {
                 let mut tn = _mm512_loadu_ps(self.t_min.as_ptr().add(16 * h));
@@ -707,7 +741,7 @@ impl RayLanes {
                     tn = _mm512_max_ps(_mm512_mul_ps(dn[a], inv), tn);
                     tf = _mm512_min_ps(_mm512_mul_ps(df[a], inv), tf);
                 }
-                mask |= (_mm512_cmp_ps_mask::<_CMP_LE_OQ>(tn, tf) as u32) << (16 * h);
+                mask |= Mask::from(_mm512_cmp_ps_mask::<_CMP_LE_OQ>(tn, tf)) << (16 * h);
             }
         }
         mask
@@ -1060,7 +1094,7 @@ impl Bvh {
     /// at once (each lane exactly its ray's own box test), and each ray runs its own triangle
     /// tests, so that it finds a hit exactly when it would alone (any hit in the interval:
     /// the order of visits cannot change the answer).
-    pub fn occluded_packet(&self, rays: &RayPacket, active: u32) -> u32 {
+    pub fn occluded_packet(&self, rays: &RayPacket, active: Mask) -> Mask {
         self.occluded_packet_isa(self.isa, rays, active, false)
     }
 
@@ -1070,13 +1104,13 @@ impl Bvh {
     /// camera packets test theirs ([`Bvh::leaf_lanes`]). Rays that spread (ambient occlusion)
     /// reach leaves a few at a time, where that costs more than it saves (measured: Sponza's
     /// shadow rays +6–8 %, its AO rays −3 %).
-    pub fn occluded_packet_coherent(&self, rays: &RayPacket, active: u32) -> u32 {
+    pub fn occluded_packet_coherent(&self, rays: &RayPacket, active: Mask) -> Mask {
         self.occluded_packet_isa(self.isa, rays, active, true)
     }
 
     /// [`Bvh::occluded_packet`] (or `_coherent`) on the instruction set `isa`.
     #[doc(hidden)]
-    pub fn occluded_packet_isa(&self, isa: Isa, rays: &RayPacket, active: u32, coherent: bool) -> u32 {
+    pub fn occluded_packet_isa(&self, isa: Isa, rays: &RayPacket, active: Mask, coherent: bool) -> Mask {
         if coherent {
             self.occluded_packet_with::<true>(isa, rays, active)
         } else {
@@ -1085,7 +1119,7 @@ impl Bvh {
     }
 
     #[inline(always)]
-    fn occluded_packet_with<const COHERENT: bool>(&self, isa: Isa, rays: &RayPacket, active: u32) -> u32 {
+    fn occluded_packet_with<const COHERENT: bool>(&self, isa: Isa, rays: &RayPacket, active: Mask) -> Mask {
         if self.tri_count == 0 {
             return 0;
         }
@@ -1106,7 +1140,7 @@ impl Bvh {
             // octants of their hemisphere); rays of groups too small for the bound, and every ray
             // where some needs the NaN guard, go together with per-ray tests.
             let all = p.valid;
-            let (mut rest, mut hit) = (0u32, 0u32);
+            let (mut rest, mut hit): (Mask, Mask) = (0, 0);
             for (sign, &group) in by_sign.iter().enumerate() {
                 if group.count_ones() < IA_MIN_RAYS || guard {
                     rest |= group;
@@ -1133,13 +1167,13 @@ impl Bvh {
     /// ray i has signs s). Written into `p` (an empty packet; set up in place, since a packet
     /// is kilobytes), whose `valid` stays 0 where no ray can be set up.
     #[inline(always)]
-    fn set_up_packet(&self, isa: Isa, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+    fn set_up_packet(&self, isa: Isa, rays: &RayPacket, enter: Mask, p: &mut Packet) -> (bool, [Mask; 8]) {
         #[cfg(target_arch = "x86_64")]
         if isa == Isa::Avx512 && isa.detected() {
             /// # Safety
             /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
             #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
-            unsafe fn avx512(bvh: &Bvh, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+            unsafe fn avx512(bvh: &Bvh, rays: &RayPacket, enter: Mask, p: &mut Packet) -> (bool, [Mask; 8]) {
                 bvh.set_up_lanes(rays, enter, p)
             }
             // SAFETY: the CPU supports them.
@@ -1150,7 +1184,7 @@ impl Bvh {
             /// # Safety
             /// The CPU must support AVX2.
             #[target_feature(enable = "avx2")]
-            unsafe fn avx2(bvh: &Bvh, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+            unsafe fn avx2(bvh: &Bvh, rays: &RayPacket, enter: Mask, p: &mut Packet) -> (bool, [Mask; 8]) {
                 bvh.set_up_lanes(rays, enter, p)
             }
             // SAFETY: the CPU supports AVX2.
@@ -1163,7 +1197,7 @@ impl Bvh {
     /// The lane form of [`Bvh::set_up_packet`] (eight lanes an instruction under AVX2).
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // lanes of several arrays in step
-    fn set_up_lanes(&self, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+    fn set_up_lanes(&self, rays: &RayPacket, enter: Mask, p: &mut Packet) -> (bool, [Mask; 8]) {
         // Every lane's constants at once (lanes outside `enter` too: they are never read),
         // by the operations of `RaySpace::with_inv`, `pad` and `TravRay::with_inv`: 1/d, the
         // pad and the shifted origins straight into the slab-test lanes, the triangle test's
@@ -1219,7 +1253,7 @@ impl Bvh {
         }
         let mut guard = false;
         // Rays by their direction signs (bit i of `by_sign[s]`: ray i has signs s).
-        let mut by_sign = [0u32; 8];
+        let mut by_sign: [Mask; 8] = [0; 8];
         // The bundle's bounds over all rays, for the common packet whose rays all share signs,
         // kept in registers (comparing against values just stored stalls on store forwarding).
         let (mut near_lo, mut near_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
@@ -1257,10 +1291,10 @@ impl Bvh {
         &self,
         p: &mut Packet,
         guard: bool,
-        by_sign: [u32; 8],
+        by_sign: [Mask; 8],
         [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi]: [Vec3A; 6],
         (t_lo, t_hi): (f32, f32),
-    ) -> (bool, [u32; 8]) {
+    ) -> (bool, [Mask; 8]) {
         if p.valid == 0 {
             return (guard, by_sign);
         }
@@ -1278,10 +1312,10 @@ impl Bvh {
     /// [`Bvh::set_up_packet`] ray by ray with the scalar constructors: the reference the lane
     /// form is tested against.
     #[cfg(test)]
-    fn set_up_packet_scalar(&self, rays: &RayPacket, enter: u32, p: &mut Packet) -> (bool, [u32; 8]) {
+    fn set_up_packet_scalar(&self, rays: &RayPacket, enter: Mask, p: &mut Packet) -> (bool, [Mask; 8]) {
         let mut guard = false;
         // Rays by their direction signs (bit i of `by_sign[s]`: ray i has signs s).
-        let mut by_sign = [0u32; 8];
+        let mut by_sign: [Mask; 8] = [0; 8];
         // The bundle's bounds over all rays, for the common packet whose rays all share signs,
         // kept in registers (comparing against values just stored stalls on store forwarding).
         let (mut near_lo, mut near_hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
@@ -1325,10 +1359,10 @@ impl Bvh {
         &self,
         p: &Packet,
         node: &Node8,
-        rays: u32,
+        rays: Mask,
         t_max_hi: f32,
-    ) -> ([u32; WIDTH], [f32; WIDTH]) {
-        let mut child_rays = [0u32; WIDTH];
+    ) -> ([Mask; WIDTH], [f32; WIDTH]) {
+        let mut child_rays: [Mask; WIDTH] = [0; WIDTH];
         let min = if NEAR { IA_MIN_RAYS } else { IA_MIN_RAYS_ANY };
         if let Some(ia) = p.ia.as_ref().filter(|_| rays.count_ones() >= min) {
             #[cfg(target_arch = "x86_64")]
@@ -1346,18 +1380,18 @@ impl Bvh {
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: as above; Z = true only inside the `_avx512` traversals.
                 let m = if Z && ia.same_org {
-                    unsafe { p.lanes.test_child_same_org_avx512(node, k, ia.near, ia.near_lo, ia.far_lo) }
+                    unsafe { p.lanes.test_child_same_org_avx512(node, k, ia.near, ia.near_lo, ia.far_lo, rays) }
                 } else if Z {
-                    unsafe { p.lanes.test_child_avx512(node, k, ia.near) }
+                    unsafe { p.lanes.test_child_avx512(node, k, ia.near, rays) }
                 } else if AVX2 && ia.same_org {
-                    unsafe { p.lanes.test_child_same_org_avx2(node, k, ia.near, ia.near_lo, ia.far_lo) }
+                    unsafe { p.lanes.test_child_same_org_avx2(node, k, ia.near, ia.near_lo, ia.far_lo, rays) }
                 } else if AVX2 {
-                    unsafe { p.lanes.test_child_avx2(node, k, ia.near) }
+                    unsafe { p.lanes.test_child_avx2(node, k, ia.near, rays) }
                 } else {
-                    p.lanes.test_child(node, k, ia.near)
+                    p.lanes.test_child(node, k, ia.near, rays)
                 };
                 #[cfg(not(target_arch = "x86_64"))]
-                let m = p.lanes.test_child(node, k, ia.near);
+                let m = p.lanes.test_child(node, k, ia.near, rays);
                 child_rays[k] = m & rays;
             }
             return (child_rays, t_near);
@@ -1383,7 +1417,7 @@ impl Bvh {
             let (hit, tn) = test8::<GUARD, AVX2>(tr, node, p.lanes.t_min[i], p.lanes.t_max[i]);
             for k in 0..WIDTH {
                 let h = (hit >> k) & 1;
-                child_rays[k] |= h << i;
+                child_rays[k] |= Mask::from(h) << i;
                 if NEAR {
                     t_near[k] = if h != 0 && tn[k] < t_near[k] { tn[k] } else { t_near[k] };
                 }
@@ -1394,7 +1428,7 @@ impl Bvh {
 
     /// [`Bvh::occluded_packet_isa`]'s traversal on the instruction set `isa`.
     #[inline(always)]
-    fn occ_dispatch<const COHERENT: bool>(&self, isa: Isa, guard: bool, p: &Packet) -> u32 {
+    fn occ_dispatch<const COHERENT: bool>(&self, isa: Isa, guard: bool, p: &Packet) -> Mask {
         match (isa, guard) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the CPU has AVX-512 (F, VL, BW, DQ) and AVX2: checked here.
@@ -1695,13 +1729,13 @@ impl Bvh {
     /// Packets of a floor's shadow rays are often mixed, which the branch-free form does not
     /// mind.
     #[inline(always)]
-    fn cull_packet(&self, isa: Isa, p: &RayPacket) -> u32 {
+    fn cull_packet(&self, isa: Isa, p: &RayPacket) -> Mask {
         #[cfg(target_arch = "x86_64")]
         let (fast, slow) = if isa == Isa::Avx512 && isa.detected() {
             /// # Safety
             /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
             #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
-            unsafe fn avx512(bvh: &Bvh, p: &RayPacket) -> (u32, u32) {
+            unsafe fn avx512(bvh: &Bvh, p: &RayPacket) -> (Mask, Mask) {
                 bvh.cull_lanes(p)
             }
             // SAFETY: the CPU supports them.
@@ -1710,7 +1744,7 @@ impl Bvh {
             /// # Safety
             /// The CPU must support AVX2.
             #[target_feature(enable = "avx2")]
-            unsafe fn avx2(bvh: &Bvh, p: &RayPacket) -> (u32, u32) {
+            unsafe fn avx2(bvh: &Bvh, p: &RayPacket) -> (Mask, Mask) {
                 bvh.cull_lanes(p)
             }
             // SAFETY: the CPU supports AVX2.
@@ -1723,14 +1757,14 @@ impl Bvh {
             let _ = isa;
             self.cull_lanes(p)
         };
-        let live = if p.len == 0 { 0 } else { u32::MAX >> (32 - p.len) };
+        let live = if p.len == 0 { 0 } else { Mask::MAX >> (PACKET - p.len) };
         let mut enter = fast;
         let mut m = slow & live;
         while m != 0 {
             let i = m.trailing_zeros() as usize;
             m &= m - 1;
             let (o, d) = (Vec3A::from(p.origin(i)), Vec3A::from(p.dir(i)));
-            enter |= u32::from(self.hits_bounds(o, d, Vec3A::ONE / d, p.t_min[i], p.t_max[i])) << i;
+            enter |= Mask::from(self.hits_bounds(o, d, Vec3A::ONE / d, p.t_min[i], p.t_max[i])) << i;
         }
         enter & live
     }
@@ -1739,7 +1773,7 @@ impl Bvh {
     /// `hits_bounds`'s fast test, and those that need its scalar test.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // lanes of several arrays in step
-    fn cull_lanes(&self, p: &RayPacket) -> (u32, u32) {
+    fn cull_lanes(&self, p: &RayPacket) -> (Mask, Mask) {
         let (b0, b1) = (self.bounds.0, self.bounds.1);
         // SSE `maxps`/`minps` order (`a > b ? a : b`), as `hits_bounds` computes with them.
         let max = |a: f32, b: f32| if a > b { a } else { b };
@@ -1769,10 +1803,10 @@ impl Bvh {
             fast[j] = ok && inv_ok && tn <= tf;
             slow[j] = ok && !inv_ok;
         }
-        let (mut f, mut s) = (0u32, 0u32);
+        let (mut f, mut s): (Mask, Mask) = (0, 0);
         for j in 0..PACKET {
-            f |= u32::from(fast[j]) << j;
-            s |= u32::from(slow[j]) << j;
+            f |= Mask::from(fast[j]) << j;
+            s |= Mask::from(slow[j]) << j;
         }
         (f, s)
     }
@@ -1822,7 +1856,7 @@ impl Bvh {
         p: &mut Packet,
         best: &mut BestLanes,
     ) {
-        let mut stack = [MaybeUninit::<(Entry, u32)>::uninit(); STACK8];
+        let mut stack = [MaybeUninit::<(Entry, Mask)>::uninit(); STACK8];
         let mut sp = 0usize;
         let mut cur = (Entry::new(0, 0, 0.0), p.valid);
         loop {
@@ -1858,7 +1892,8 @@ impl Bvh {
                 }
             } else if rays != 0 {
                 // The rays not better tested by lanes, one by one.
-                let mut m = if lane_leaf_pays(rays, e.n()) { self.leaf_lanes::<AVX2>(e, p, rays, best) } else { rays };
+                let mut m =
+                    if lane_leaf_pays::<Z>(rays, e.n()) { self.leaf_lanes::<AVX2, Z>(e, p, rays, best) } else { rays };
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
@@ -1915,13 +1950,19 @@ impl Bvh {
     /// that need the scalar test's fallback get it. Returns the rays left to test one by one.
     /// (Coherent any-hit packets have their own form, [`Bvh::leaf_lanes_any`].)
     #[inline(always)]
-    fn leaf_lanes<const AVX2: bool>(&self, e: Entry, p: &mut Packet, rays: u32, best: &mut BestLanes) -> u32 {
+    fn leaf_lanes<const AVX2: bool, const Z: bool>(
+        &self,
+        e: Entry,
+        p: &mut Packet,
+        rays: Mask,
+        best: &mut BestLanes,
+    ) -> Mask {
         let Packet { space, lanes, hint, .. } = p;
         let (first, n) = (e.a() as usize, e.n() as usize);
         let mut rest = rays;
         for (c, &group) in space.by_axes.iter().enumerate() {
             let g = rays & group;
-            if g == 0 || !lane_leaf_pays(g, n as u32) {
+            if g == 0 || !lane_leaf_pays::<Z>(g, n as u32) {
                 continue;
             }
             rest &= !g;
@@ -1930,7 +1971,7 @@ impl Bvh {
                 let (blk, l) = (&self.blocks[first + s / 4], s % 4);
                 let prim = blk.prim[l];
                 let (slow, better) =
-                    lanes_tri::<AVX2>(space, &blk.sheared(l, k), prim, g, &lanes.t_min, &mut lanes.t_max, best);
+                    lanes_tri::<AVX2, Z>(space, &blk.sheared(l, k), prim, g, &lanes.t_min, &mut lanes.t_max, best);
                 if better != 0 {
                     hint.prefetch(prim);
                 }
@@ -1963,16 +2004,16 @@ impl Bvh {
     /// rays spread, gain nothing from it (measured). Returns the rays that hit and the rays
     /// left to test one by one.
     #[inline(always)]
-    fn leaf_lanes_any<const AVX2: bool>(&self, e: Entry, p: &Packet, rays: u32) -> (u32, u32) {
+    fn leaf_lanes_any<const AVX2: bool, const Z: bool>(&self, e: Entry, p: &Packet, rays: Mask) -> (Mask, Mask) {
         let Packet { space, lanes, .. } = p;
         // The lane test lowers a lane's `t_max` to its hit; an any-hit ray stops there, so a copy
         // takes it (the packet's lanes stay as set up).
         let mut t_max = lanes.t_max;
         let (first, n) = (e.a() as usize, e.n() as usize);
-        let (mut rest, mut hit) = (rays, 0u32);
+        let (mut rest, mut hit): (Mask, Mask) = (rays, 0);
         for (c, &group) in space.by_axes.iter().enumerate() {
             let g = rays & group;
-            if g == 0 || !lane_leaf_pays(g, n as u32) {
+            if g == 0 || !lane_leaf_pays::<Z>(g, n as u32) {
                 continue;
             }
             rest &= !g;
@@ -1988,7 +2029,7 @@ impl Bvh {
                 let prim = blk.prim[l];
                 best.found = 0;
                 let tri = blk.sheared(l, k);
-                let (slow, _) = lanes_tri::<AVX2>(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best);
+                let (slow, _) = lanes_tri::<AVX2, Z>(space, &tri, prim, open, &lanes.t_min, &mut t_max, &mut best);
                 hit |= best.found & open;
                 let mut m = slow & open & !hit;
                 while m != 0 {
@@ -2011,7 +2052,7 @@ impl Bvh {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline(never)]
-    unsafe fn occ_packet_avx2<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
+    unsafe fn occ_packet_avx2<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> Mask {
         self.traverse_occ::<GUARD, true, false, COHERENT>(p)
     }
 
@@ -2022,12 +2063,12 @@ impl Bvh {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
     #[inline(never)]
-    unsafe fn occ_packet_avx512<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
+    unsafe fn occ_packet_avx512<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> Mask {
         self.traverse_occ::<GUARD, true, true, COHERENT>(p)
     }
 
     #[inline(never)]
-    fn occ_packet_baseline<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> u32 {
+    fn occ_packet_baseline<const GUARD: bool, const COHERENT: bool>(&self, p: &Packet) -> Mask {
         self.traverse_occ::<GUARD, false, false, COHERENT>(p)
     }
 
@@ -2040,10 +2081,10 @@ impl Bvh {
     fn traverse_occ<const GUARD: bool, const AVX2: bool, const Z: bool, const COHERENT: bool>(
         &self,
         p: &Packet,
-    ) -> u32 {
-        let mut stack = [MaybeUninit::<(Entry, u32)>::uninit(); STACK8];
+    ) -> Mask {
+        let mut stack = [MaybeUninit::<(Entry, Mask)>::uninit(); STACK8];
         let mut sp = 0usize;
-        let mut done = 0u32;
+        let mut done: Mask = 0;
         let mut cur = (Entry::new(0, 0, 0.0), p.valid);
         loop {
             let (e, rays) = (cur.0, cur.1 & !done);
@@ -2061,8 +2102,8 @@ impl Bvh {
                 }
             } else if rays != 0 {
                 let mut m = rays;
-                if COHERENT && lane_leaf_pays(rays, e.n()) {
-                    let (hit, rest) = self.leaf_lanes_any::<AVX2>(e, p, rays);
+                if COHERENT && lane_leaf_pays::<Z>(rays, e.n()) {
+                    let (hit, rest) = self.leaf_lanes_any::<AVX2, Z>(e, p, rays);
                     done |= hit;
                     m = rest & !hit;
                 }
@@ -2289,18 +2330,25 @@ impl Bvh {
 /// the rays `rays` of a packet's lanes ([`watertight4`]): a fast hit that beats the
 /// lane's best (`t < t_max`, or a tie with a lower prim) becomes it. Returns the lanes
 /// that need the scalar test's fallback, and the lanes whose best it became.
-/// Eight lanes an instruction ([`lanes_tri_avx2`]) where `AVX2` (inside the `_avx2`
-/// traversals), else four.
+/// Sixteen lanes an instruction ([`lanes_tri_avx512`]) where `Z` (inside the `_avx512`
+/// traversals; camera rays 0.98–0.99 of the time with [`lanes_tri_avx2`] there, Sponza's shadow
+/// rays 0.976), eight ([`lanes_tri_avx2`]) where `AVX2` (inside the `_avx2` traversals), else
+/// four.
 #[inline(always)]
-fn lanes_tri<const AVX2: bool>(
+fn lanes_tri<const AVX2: bool, const Z: bool>(
     space: &SpaceLanes,
     tri: &[[f32; 3]; 3],
     prim: u32,
-    rays: u32,
+    rays: Mask,
     t_min: &[f32; PACKET],
     t_max: &mut [f32; PACKET],
     best: &mut BestLanes,
-) -> (u32, u32) {
+) -> (Mask, Mask) {
+    #[cfg(target_arch = "x86_64")]
+    if Z {
+        // SAFETY: Z = true only inside the `_avx512` traversals.
+        return unsafe { lanes_tri_avx512(space, tri, prim, rays, t_min, t_max, best) };
+    }
     #[cfg(target_arch = "x86_64")]
     if AVX2 {
         // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
@@ -2308,7 +2356,7 @@ fn lanes_tri<const AVX2: bool>(
     }
     let (mut slow_all, mut better_all) = (0, 0);
     for q in 0..PACKET / 4 {
-        let qm = (rays >> (4 * q)) & 0xF;
+        let qm = ((rays >> (4 * q)) & 0xF) as u32;
         if qm == 0 {
             continue;
         }
@@ -2316,7 +2364,7 @@ fn lanes_tri<const AVX2: bool>(
         let v = tri.map(|vj| vj.map(Vec4::splat));
         let (o, s) = (space.org.each_ref().map(ld), space.shear.each_ref().map(ld));
         let Some(h) = watertight4(&v, o, s, ld(t_min), ld(t_max), qm) else { continue };
-        slow_all |= h.slow << (4 * q);
+        slow_all |= Mask::from(h.slow) << (4 * q);
         let fast = h.fast;
         if fast == 0 {
             continue;
@@ -2347,21 +2395,21 @@ unsafe fn lanes_tri_avx2(
     space: &SpaceLanes,
     tri: &[[f32; 3]; 3],
     prim: u32,
-    rays: u32,
+    rays: Mask,
     t_min: &[f32; PACKET],
     t_max: &mut [f32; PACKET],
     best: &mut BestLanes,
-) -> (u32, u32) {
+) -> (Mask, Mask) {
     use super::wide::watertight8_avx2;
     use std::arch::x86_64::*;
     let (mut slow_all, mut better_all) = (0, 0);
     let prim_v = _mm256_set1_epi32(prim as i32);
     for g in 0..PACKET / 8 {
-        let gm = (rays >> (8 * g)) & 0xFF;
+        let gm = ((rays >> (8 * g)) & 0xFF) as u32;
         if gm == 0 {
             continue;
         }
-        // SAFETY: every array is 32-byte aligned (the structs are) and 32 lanes long, so each
+        // SAFETY: every array is 32-byte aligned (the structs are) and PACKET lanes long, so each
         // 8-lane group starts on a 32-byte boundary; `t_min`/`t_max` are `RayLanes` rows.
         unsafe {
             let ld = |x: &[f32; PACKET]| _mm256_load_ps(x.as_ptr().add(8 * g));
@@ -2372,7 +2420,7 @@ unsafe fn lanes_tri_avx2(
             let s = [ld(&space.shear[0]), ld(&space.shear[1]), ld(&space.shear[2])];
             let t_hi = ld(t_max);
             let Some(h) = watertight8_avx2(&v, o, s, ld(t_min), t_hi, gm) else { continue };
-            slow_all |= h.slow << (8 * g);
+            slow_all |= Mask::from(h.slow) << (8 * g);
             let (t, fast) = (h.t, h.fast);
             let before = _mm256_cmp_ps::<_CMP_LT_OQ>(t, t_hi);
             // better = t < t_hi || (t == t_hi && prim < best prim): prims are below 2^31
@@ -2397,8 +2445,65 @@ unsafe fn lanes_tri_avx2(
             _mm256_store_ps(best.v.as_mut_ptr().add(8 * g), keep_t(bv, h.v));
             let ns = _mm256_blendv_epi8(best_prim, prim_v, active);
             _mm256_store_si256(best.prim.as_mut_ptr().add(8 * g) as *mut __m256i, ns);
-            best.found |= tm << (8 * g);
-            better_all |= tm << (8 * g);
+            best.found |= Mask::from(tm) << (8 * g);
+            better_all |= Mask::from(tm) << (8 * g);
+        }
+    }
+    (slow_all, better_all)
+}
+
+/// [`lanes_tri`] in sixteen-lane AVX-512 operations; the same results lane by lane.
+///
+/// # Safety
+/// The CPU must support AVX-512 F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+#[inline]
+unsafe fn lanes_tri_avx512(
+    space: &SpaceLanes,
+    tri: &[[f32; 3]; 3],
+    prim: u32,
+    rays: Mask,
+    t_min: &[f32; PACKET],
+    t_max: &mut [f32; PACKET],
+    best: &mut BestLanes,
+) -> (Mask, Mask) {
+    use super::wide::watertight16_avx512;
+    use std::arch::x86_64::*;
+    let (mut slow_all, mut better_all): (Mask, Mask) = (0, 0);
+    let prim_v = _mm512_set1_epi32(prim as i32);
+    for g in 0..PACKET / 16 {
+        let gm = ((rays >> (16 * g)) & 0xFFFF) as u32;
+        if gm == 0 {
+            continue;
+        }
+        // SAFETY: every array is PACKET (a multiple of 16) lanes long, read unaligned.
+        unsafe {
+            let ld = |x: &[f32; PACKET]| _mm512_loadu_ps(x.as_ptr().add(16 * g));
+            let row = |j: usize| [_mm512_set1_ps(tri[j][0]), _mm512_set1_ps(tri[j][1]), _mm512_set1_ps(tri[j][2])];
+            let v = [row(0), row(1), row(2)];
+            let o = [ld(&space.org[0]), ld(&space.org[1]), ld(&space.org[2])];
+            let s = [ld(&space.shear[0]), ld(&space.shear[1]), ld(&space.shear[2])];
+            let t_hi = ld(t_max);
+            let Some(h) = watertight16_avx512(&v, o, s, ld(t_min), t_hi, gm) else { continue };
+            slow_all |= Mask::from(h.slow) << (16 * g);
+            // better = t < t_hi || (t == t_hi && prim < best prim), as `lanes_tri_avx2`.
+            let best_prim = _mm512_loadu_epi32(best.prim.as_ptr().add(16 * g) as *const i32);
+            let before = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(h.t, t_hi);
+            let tie = _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(h.t, t_hi) & _mm512_cmpgt_epi32_mask(best_prim, prim_v);
+            let tm = u32::from(h.fast & (before | tie)) & gm;
+            if tm == 0 {
+                continue;
+            }
+            let k = tm as u16;
+            _mm512_storeu_ps(t_max.as_mut_ptr().add(16 * g), _mm512_mask_blend_ps(k, t_hi, h.t));
+            let (bu, bv) = (ld(&best.u), ld(&best.v));
+            _mm512_storeu_ps(best.u.as_mut_ptr().add(16 * g), _mm512_mask_blend_ps(k, bu, h.u));
+            _mm512_storeu_ps(best.v.as_mut_ptr().add(16 * g), _mm512_mask_blend_ps(k, bv, h.v));
+            let ns = _mm512_mask_blend_epi32(k, best_prim, prim_v);
+            _mm512_storeu_epi32(best.prim.as_mut_ptr().add(16 * g) as *mut i32, ns);
+            best.found |= Mask::from(tm) << (16 * g);
+            better_all |= Mask::from(tm) << (16 * g);
         }
     }
     (slow_all, better_all)
@@ -3400,7 +3505,7 @@ mod tests {
         for isa in Isa::available() {
             let packet = RayPacket::from_rays(&rays[..len], &lo[..len], &hi[..len]);
             // All lanes, and every other lane (the `active` mask).
-            for active in [u32::MAX, 0x5555] {
+            for active in [Mask::MAX, 0x5555_5555_5555_5555] {
                 set_up_agrees(bvh, isa, &packet, active);
                 for coherent in [false, true] {
                     let out = bvh.occluded_packet_isa(isa, &packet, active, coherent);
@@ -3422,7 +3527,7 @@ mod tests {
     /// The lane set-up of a packet ([`Bvh::set_up_packet`]) leaves it in exactly the state
     /// the scalar constructors do ray by ray: the same rays, sign groups, guard and bound, and
     /// every ray's constants and slab-test lanes with the same bits.
-    fn set_up_agrees(bvh: &Bvh, isa: Isa, rays: &RayPacket, active: u32) {
+    fn set_up_agrees(bvh: &Bvh, isa: Isa, rays: &RayPacket, active: Mask) {
         let enter = bvh.cull_packet(isa, rays) & active;
         let (mut a, mut b) = (Packet::empty(), Packet::empty());
         let got = bvh.set_up_packet(isa, rays, enter, &mut a);

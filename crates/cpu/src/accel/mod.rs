@@ -12,7 +12,7 @@ mod presplit;
 mod triangle;
 mod wide;
 
-pub use bvh::{Bvh, Isa, RecordHint, PACKET};
+pub use bvh::{Bvh, Isa, Mask, RecordHint, PACKET};
 
 use glam::Vec3;
 

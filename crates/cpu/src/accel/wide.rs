@@ -506,6 +506,69 @@ pub(crate) unsafe fn watertight8_avx2(
     Some(Lanes8 { t, u: _mm256_mul_ps(v, inv_det), v: _mm256_mul_ps(w, inv_det), fast, slow })
 }
 
+/// [`watertight4`] on sixteen lanes in AVX-512 operations, the same results lane by lane
+/// (the same operations as [`watertight8_avx2`], compares into mask registers); `fast` is the
+/// lane mask (all lanes, not only those of `lanes`), `slow` the bits of `lanes`.
+///
+/// # Safety
+/// The CPU must support AVX-512 F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+#[inline]
+pub(crate) unsafe fn watertight16_avx512(
+    v: &[[std::arch::x86_64::__m512; 3]; 3],
+    o: [std::arch::x86_64::__m512; 3],
+    s: [std::arch::x86_64::__m512; 3],
+    t_min: std::arch::x86_64::__m512,
+    t_hi: std::arch::x86_64::__m512,
+    lanes: u32,
+) -> Option<Lanes16> {
+    use std::arch::x86_64::*;
+    let sheared = |j: usize| {
+        let z = _mm512_sub_ps(v[j][2], o[2]);
+        let x = _mm512_sub_ps(_mm512_sub_ps(v[j][0], o[0]), _mm512_mul_ps(s[0], z));
+        let y = _mm512_sub_ps(_mm512_sub_ps(v[j][1], o[1]), _mm512_mul_ps(s[1], z));
+        (x, y, z)
+    };
+    let (ax, ay, az) = sheared(0);
+    let (bx, by, bz) = sheared(1);
+    let (cx, cy, cz) = sheared(2);
+    let u = _mm512_sub_ps(_mm512_mul_ps(cx, by), _mm512_mul_ps(cy, bx));
+    let v = _mm512_sub_ps(_mm512_mul_ps(ax, cy), _mm512_mul_ps(ay, cx));
+    let w = _mm512_sub_ps(_mm512_mul_ps(bx, ay), _mm512_mul_ps(by, ax));
+    let zero = _mm512_setzero_ps();
+    let lt = |a: __m512| _mm512_cmp_ps_mask::<_CMP_LT_OQ>(a, zero);
+    let gt = |a: __m512| _mm512_cmp_ps_mask::<_CMP_GT_OQ>(a, zero);
+    let eq = |a: __m512| _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(a, zero);
+    let neg = lt(u) | lt(v) | lt(w);
+    let pos = gt(u) | gt(v) | gt(w);
+    let keep = !(neg & pos);
+    if u32::from(keep) & lanes == 0 {
+        return None;
+    }
+    let det = _mm512_add_ps(_mm512_add_ps(u, v), w);
+    let finite = |a: __m512| _mm512_cmp_ps_mask::<_CMP_LT_OQ>(_mm512_abs_ps(a), _mm512_set1_ps(f32::INFINITY));
+    let exact = eq(u) | eq(v) | eq(w) | !finite(det);
+    let inv_det = _mm512_div_ps(_mm512_set1_ps(1.0), det);
+    let num = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(u, az), _mm512_mul_ps(v, bz)), _mm512_mul_ps(w, cz));
+    let t = _mm512_mul_ps(_mm512_mul_ps(num, s[2]), inv_det);
+    let in_range = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(t, t_min) & _mm512_cmp_ps_mask::<_CMP_LE_OQ>(t, t_hi);
+    // fast = keep & !exact & in_range; slow = keep & (exact | (!in_range & !finite(t))).
+    let fast = keep & !exact & in_range;
+    let slow = keep & (exact | !(in_range | finite(t)));
+    Some(Lanes16 { t, u: _mm512_mul_ps(v, inv_det), v: _mm512_mul_ps(w, inv_det), fast, slow: u32::from(slow) & lanes })
+}
+
+/// [`watertight16_avx512`]'s outcome.
+#[cfg(target_arch = "x86_64")]
+pub(crate) struct Lanes16 {
+    pub t: std::arch::x86_64::__m512,
+    pub u: std::arch::x86_64::__m512,
+    pub v: std::arch::x86_64::__m512,
+    pub fast: u16,
+    pub slow: u32,
+}
+
 /// [`watertight8_avx2`]'s outcome.
 #[cfg(target_arch = "x86_64")]
 pub(crate) struct Lanes8 {
