@@ -792,7 +792,8 @@ mod tests {
     }
 
     /// Every point of a block shaded together gets exactly the scalar equations' terms and
-    /// shadow counts (bit for bit), in blocks of 32, of 7 and one point at a time.
+    /// shadow counts (bit for bit), in blocks of 64 (a full packet), of 32, of 7 and one point at
+    /// a time.
     #[test]
     fn direct_in_lanes_is_the_scalar_equations_bit_for_bit() {
         for conv in [Convention::Physical, Convention::Lecture] {
@@ -809,13 +810,14 @@ mod tests {
             }
             assert!(hits.len() > 1000, "{} hits", hits.len());
             let (mut lit, mut blocked) = (0, 0);
-            for block in [32, 7, 1] {
+            for block in [64, 32, 7, 1] {
                 for chunk in hits.chunks(block) {
                     let (mut rng, mut rays) = (crate::sampling::Rng::new(0, 0, 0), 0);
                     let mut pts: Vec<Point> =
                         chunk.iter().map(|(h, d)| t.shade_begin(h, *d, &mut rng, &mut rays)).collect();
                     let expect: Vec<_> = pts.iter().map(|pt| scalar_direct(&t, pt)).collect();
                     match block {
+                        64 => t.direct::<64>(&mut pts, &mut rays),
                         32 => t.direct::<32>(&mut pts, &mut rays),
                         7 => t.direct::<7>(&mut pts, &mut rays),
                         _ => t.direct::<1>(&mut pts, &mut rays),

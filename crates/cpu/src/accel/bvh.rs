@@ -263,7 +263,7 @@ struct Entry {
 /// 0.84–0.88 → 0.90–0.95; shadow rays unchanged. Embree's coherent stream also walks 64 rays
 /// at a time. A multiple of 16 (the AVX-512 lane loops).
 pub const PACKET: usize = 64;
-const _: () = assert!(PACKET % 16 == 0 && PACKET <= Mask::BITS as usize);
+const _: () = assert!(PACKET.is_multiple_of(16) && PACKET <= Mask::BITS as usize);
 
 /// A set of a packet's rays (bit `i`: lane `i`).
 pub type Mask = u64;
