@@ -260,8 +260,8 @@ struct Entry {
 /// Rays in a packet ([`Bvh::intersect_packet`]). 64 rather than 32 (session 19, paired
 /// against Embree in the same process): camera rays 0.74–0.76 → 0.82–0.84 of Embree's on
 /// Sponza and the 1M sphere, Sponza's AO rays 1.05–1.11 → 1.29–1.34, the sphere's AO
-/// 0.84–0.88 → 0.90–0.95; shadow rays unchanged. Embree's coherent stream also walks 64 rays
-/// at a time. A multiple of 16 (the AVX-512 lane loops).
+/// 0.84–0.88 → 0.90–0.95; shadow rays unchanged. A multiple of 16 (the AVX-512 lane
+/// loops).
 pub const PACKET: usize = 64;
 const _: () = assert!(PACKET.is_multiple_of(16) && PACKET <= Mask::BITS as usize);
 
