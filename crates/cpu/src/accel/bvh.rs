@@ -707,6 +707,51 @@ impl RayLanes {
         mask
     }
 
+    /// The per-ray node test ([`TravRay::test8`] of each ray of `rays`, all of one direction
+    /// octant and needing no NaN guard: `near` their near planes) two rays an instruction:
+    /// lanes 0–7 one ray against the eight children, lanes 8–15 the next (the last ray alone
+    /// fills both halves), each lane with exactly `test8`'s operations on the ray's lanes, so
+    /// the same hits. Returns the rays hitting each child.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F, VL and DQ.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+    #[inline]
+    unsafe fn test_pairs_avx512(&self, n: &Node8, near: [usize; 3], rays: Mask) -> [Mask; WIDTH] {
+        use std::arch::x86_64::*;
+        // SAFETY: `Node8` is 64-byte aligned, each `[f32; 8]` 32-byte aligned in it.
+        let plane = |a: usize, s: usize| unsafe { _mm512_broadcast_f32x8(_mm256_load_ps(n.b[a][s].as_ptr())) };
+        let np = [plane(0, near[0]), plane(1, near[1]), plane(2, near[2])];
+        let fp = [plane(0, 1 - near[0]), plane(1, 1 - near[1]), plane(2, 1 - near[2])];
+        let mut acc = _mm512_setzero_si512();
+        let mut m = rays;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let j = if m != 0 { m.trailing_zeros() as usize } else { i };
+            m &= m.wrapping_sub(1);
+            let sel = |x: &[f32; PACKET]| _mm512_mask_mov_ps(_mm512_set1_ps(x[i]), 0xFF00, _mm512_set1_ps(x[j]));
+            let mut tn = sel(&self.t_min);
+            let mut tf = sel(&self.t_max);
+            for a in 0..3 {
+                let inv = sel(&self.inv[a]);
+                let t0 = _mm512_mul_ps(_mm512_sub_ps(np[a], sel(&self.org_near[a])), inv);
+                let t1 = _mm512_mul_ps(_mm512_sub_ps(fp[a], sel(&self.org_far[a])), inv);
+                tn = _mm512_max_ps(t0, tn);
+                tf = _mm512_min_ps(t1, tf);
+            }
+            let hit = _mm512_cmp_ps_mask::<_CMP_LE_OQ>(tn, tf);
+            let (hi, hj) = (hit as u8, (hit >> 8) as u8);
+            acc = _mm512_mask_or_epi64(acc, hi, acc, _mm512_set1_epi64((1u64 << i) as i64));
+            acc = _mm512_mask_or_epi64(acc, hj, acc, _mm512_set1_epi64((1u64 << j) as i64));
+        }
+        let mut child_rays = [0 as Mask; WIDTH];
+        // SAFETY: eight u64, an unaligned store.
+        unsafe { _mm512_storeu_si512(child_rays.as_mut_ptr().cast(), acc) };
+        child_rays
+    }
+
     /// [`RayLanes::test_child_same_org_avx2`] in 16-lane AVX-512 operations; the same mask.
     ///
     /// # Safety
@@ -1396,6 +1441,16 @@ impl Bvh {
             }
             return (child_rays, t_near);
         }
+        // Any-hit rays of one octant two at a time (the 1M sphere's AO rays, whose packets
+        // thin out to a few rays a node within a few levels: 0.97 of the time with the leaves
+        // above; closest-hit packets measured 0.98–1.05, so they keep the per-ray test).
+        #[cfg(target_arch = "x86_64")]
+        if Z && !GUARD && !NEAR {
+            if let Some(ia) = p.ia.as_ref() {
+                // SAFETY: Z = true only inside the `_avx512` traversals.
+                return (unsafe { p.lanes.test_pairs_avx512(node, ia.near, rays) }, [f32::INFINITY; WIDTH]);
+            }
+        }
         let mut t_near = [f32::INFINITY; WIDTH];
         let mut need = rays & !p.tr_built.get();
         if need != 0 {
@@ -2045,6 +2100,107 @@ impl Bvh {
         (hit, rest)
     }
 
+    /// Any-hit test of the leaf `e` against the rays `rays` of a packet, several rays an
+    /// instruction: 16 lanes hold four rays against the leaf's one block (four lanes a ray),
+    /// or two rays against its two blocks (eight a ray), each lane one ray against one
+    /// triangle with exactly the scalar test's operations ([`watertight16_avx512`]), so a ray
+    /// is hit exactly when its own leaf test ([`Bvh::leaf`]) finds a hit. Rays are grouped by
+    /// their triangle-test axes ([`SpaceLanes::by_axes`]), which the vertices' order follows.
+    /// Returns the rays hit.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+    #[inline]
+    unsafe fn leaf_rays_any_avx512(&self, e: Entry, p: &Packet, rays: Mask) -> Mask {
+        use super::wide::watertight16_avx512;
+        use std::arch::x86_64::*;
+        let Packet { space, lanes, .. } = p;
+        let (first, n) = (e.a() as usize, e.n() as usize);
+        let two = n > 4;
+        // Lanes a ray, and rays an instruction.
+        let (width, per) = if two { (8, 2) } else { (4, 4) };
+        let slots: u32 = (1 << n) - 1;
+        let mut hit: Mask = 0;
+        for (c, &group) in space.by_axes.iter().enumerate() {
+            let mut g = rays & group;
+            if g == 0 {
+                continue;
+            }
+            let k = axes_of(c);
+            let b0 = &self.blocks[first];
+            let vert = |j: usize, a: usize| -> __m512 {
+                // SAFETY: Vec4 is four f32 (unaligned loads); a two-block leaf has `first + 1`.
+                unsafe {
+                    let lo = _mm_loadu_ps(b0.v[j][k[a]].as_ref().as_ptr());
+                    if two {
+                        let hi = _mm_loadu_ps(self.blocks[first + 1].v[j][k[a]].as_ref().as_ptr());
+                        _mm512_broadcast_f32x8(_mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi))
+                    } else {
+                        _mm512_broadcast_f32x4(lo)
+                    }
+                }
+            };
+            let v = [
+                [vert(0, 0), vert(0, 1), vert(0, 2)],
+                [vert(1, 0), vert(1, 1), vert(1, 2)],
+                [vert(2, 0), vert(2, 1), vert(2, 2)],
+            ];
+            while g != 0 {
+                // Up to `per` rays, ray r in lanes r*width..(r+1)*width.
+                let mut ids = [0usize; 4];
+                let mut cnt = 0;
+                let mut lane_mask: u32 = 0;
+                let zero = _mm512_setzero_ps();
+                let (mut o, mut s) = ([zero; 3], [zero; 3]);
+                let (mut lo, mut hi) = (zero, zero);
+                while g != 0 && cnt < per {
+                    let i = g.trailing_zeros() as usize;
+                    g &= g - 1;
+                    ids[cnt] = i;
+                    let m = (((1u32 << width) - 1) << (cnt * width)) as u16;
+                    lane_mask |= slots << (cnt * width);
+                    for a in 0..3 {
+                        o[a] = _mm512_mask_mov_ps(o[a], m, _mm512_set1_ps(space.org[a][i]));
+                        s[a] = _mm512_mask_mov_ps(s[a], m, _mm512_set1_ps(space.shear[a][i]));
+                    }
+                    lo = _mm512_mask_mov_ps(lo, m, _mm512_set1_ps(lanes.t_min[i]));
+                    hi = _mm512_mask_mov_ps(hi, m, _mm512_set1_ps(lanes.t_max[i]));
+                    cnt += 1;
+                }
+                // SAFETY: the CPU supports AVX-512 (this function's contract).
+                let Some(h) = (unsafe { watertight16_avx512(&v, o, s, lo, hi, lane_mask) }) else { continue };
+                // Any hit in (t_min, t_max) will do: fast lanes are hits unless they tie with
+                // t_max itself (as `take`).
+                let fast = u32::from(h.fast & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(h.t, hi)) & lane_mask;
+                let mut slow = h.slow & lane_mask;
+                for (r, &i) in ids[..cnt].iter().enumerate() {
+                    let own = ((1u32 << width) - 1) << (r * width);
+                    if fast & own != 0 {
+                        hit |= 1 << i;
+                        slow &= !own;
+                    }
+                }
+                while slow != 0 {
+                    let l = slow.trailing_zeros() as usize;
+                    let r = l / width;
+                    let i = ids[r];
+                    let slot = l % width;
+                    let blk = &self.blocks[first + slot / 4];
+                    if triangle::intersect(&space.ray(i), &blk.lane(slot % 4), lanes.t_min[i], lanes.t_max[i]).is_some()
+                    {
+                        hit |= 1 << i;
+                        slow &= !(((1u32 << width) - 1) << (r * width));
+                    } else {
+                        slow &= slow - 1;
+                    }
+                }
+            }
+        }
+        hit
+    }
+
     /// The any-hit packet traversal compiled for AVX2.
     ///
     /// # Safety
@@ -2106,6 +2262,14 @@ impl Bvh {
                     let (hit, rest) = self.leaf_lanes_any::<AVX2, Z>(e, p, rays);
                     done |= hit;
                     m = rest & !hit;
+                }
+                // Several rays at once where they are several (Sponza's AO rays 0.74 of the
+                // time, the 1M sphere's 0.92, the bunny's 0.90; shadow rays 0.90–0.99).
+                #[cfg(target_arch = "x86_64")]
+                if Z && m.count_ones() > 1 {
+                    // SAFETY: Z = true only inside the `_avx512` traversals.
+                    done |= unsafe { self.leaf_rays_any_avx512(e, p, m) };
+                    m = 0;
                 }
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
@@ -4237,6 +4401,58 @@ mod tests {
             bvh.validate().unwrap();
             assert!(refs_stored(&bvh) > tris.len() + cube / 2, "the cube's triangles were not pre-split");
             cube_edge_rays(&bvh, n, s, e);
+        }
+    }
+
+    #[test]
+    fn any_hit_packets_at_exact_edges_and_vertices_agree_with_single_rays() {
+        // Packets of rays from a small patch of origins above a cube's face, aimed at its exact
+        // grid vertices and edge midpoints: edge functions exactly 0 (the scalar test's f64
+        // fallback decides those lanes), several rays at each leaf, nodes with a few rays left,
+        // and `t_max` at, just below and just beyond the hit (t = 1). Each packet's any-hit
+        // answer on every ISA, in both forms, is each ray's own.
+        for e in [-100, 0, 100] {
+            let s = 2f32.powi(e);
+            let n = 16;
+            let (tris, _) = cube_mesh(n, s);
+            let bvh = Bvh::build(&tris);
+            let coord = |k: f32| (k * 2.0 / n as f32 - 1.0) * s;
+            let mut rng = Rng(0x5eed ^ e as u64);
+            for _ in 0..60 {
+                let centre = Vec3::new(rng.range(-1.5, 1.5), rng.range(-1.5, 1.5), rng.range(1.5, 3.0)) * s;
+                let (a0, b0) = (rng.below(n as usize - 4) as f32, rng.below(n as usize - 4) as f32);
+                let len = 2 + rng.below(PACKET - 1);
+                let mut rays = Vec::with_capacity(len);
+                let (mut lo, mut hi) = (Vec::with_capacity(len), Vec::with_capacity(len));
+                for i in 0..len {
+                    let o = centre + Vec3::new(rng.range(-0.05, 0.05), rng.range(-0.05, 0.05), 0.0) * s;
+                    // A vertex, an edge's midpoint (either axis) or a quad's centre (a diagonal).
+                    let (da, db) = [(0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5)][rng.below(4)];
+                    let a = a0 + rng.below(4) as f32 + da;
+                    let b = b0 + rng.below(4) as f32 + db;
+                    let target = Vec3::new(coord(a), coord(b), s);
+                    rays.push(Ray::new(o, target - o));
+                    lo.push(0.0);
+                    hi.push([f32::INFINITY, 1.0, 1.0f32.next_down(), 1.0f32.next_up()][i % 4]);
+                }
+                let packet = RayPacket::from_rays(&rays, &lo, &hi);
+                let want: Vec<bool> =
+                    (0..len).map(|i| bvh.occluded_isa(Isa::Baseline, &rays[i], lo[i], hi[i])).collect();
+                assert!(want.iter().any(|&w| w) && want.iter().any(|&w| !w) || len < 8, "a packet of one outcome");
+                for isa in Isa::available() {
+                    for coherent in [false, true] {
+                        let out = bvh.occluded_packet_isa(isa, &packet, Mask::MAX, coherent);
+                        for (i, &w) in want.iter().enumerate() {
+                            assert_eq!(
+                                out >> i & 1 != 0,
+                                w,
+                                "{isa:?} (coherent: {coherent}) 2^{e} ray {i}: {:?}",
+                                rays[i]
+                            );
+                        }
+                    }
+                }
+            }
         }
     }
 
