@@ -1441,9 +1441,11 @@ impl Bvh {
             }
             return (child_rays, t_near);
         }
-        // Any-hit rays of one octant two at a time (the 1M sphere's AO rays, whose packets
-        // thin out to a few rays a node within a few levels: 0.97 of the time with the leaves
-        // above; closest-hit packets measured 0.98–1.05, so they keep the per-ray test).
+        // Any-hit rays of one octant two at a time. The 1M sphere's AO packets are down to a
+        // few rays a node within a few levels (four fifths of their node visits have fewer
+        // than `IA_MIN_RAYS_ANY`): its AO rays 0.95 of the time (15 of 20 rounds faster),
+        // shadow rays 0.95–0.99, Sponza's and the bunny's AO within 2 %. Closest-hit packets
+        // measured 0.98–1.05 and keep the per-ray test.
         #[cfg(target_arch = "x86_64")]
         if Z && !GUARD && !NEAR {
             if let Some(ia) = p.ia.as_ref() {
@@ -2263,8 +2265,8 @@ impl Bvh {
                     done |= hit;
                     m = rest & !hit;
                 }
-                // Several rays at once where they are several (Sponza's AO rays 0.74 of the
-                // time, the 1M sphere's 0.92, the bunny's 0.90; shadow rays 0.90–0.99).
+                // Several rays at once where there are several (AO rays: Sponza 0.74 of the
+                // time, the 1M sphere 0.92, the bunny 0.90; shadow rays 0.90–0.99).
                 #[cfg(target_arch = "x86_64")]
                 if Z && m.count_ones() > 1 {
                     // SAFETY: Z = true only inside the `_avx512` traversals.
