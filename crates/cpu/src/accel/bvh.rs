@@ -2105,10 +2105,10 @@ impl Bvh {
     /// Any-hit test of the leaf `e` against the rays `rays` of a packet, several rays an
     /// instruction: 16 lanes hold four rays against the leaf's one block (four lanes a ray),
     /// or two rays against its two blocks (eight a ray), each lane one ray against one
-    /// triangle with exactly the scalar test's operations ([`watertight16_avx512`]), so a ray
-    /// is hit exactly when its own leaf test ([`Bvh::leaf`]) finds a hit. Rays are grouped by
-    /// their triangle-test axes ([`SpaceLanes::by_axes`]), which the vertices' order follows.
-    /// Returns the rays hit.
+    /// triangle with exactly the scalar test's operations
+    /// ([`super::wide::watertight16_avx512`]), so a ray is hit exactly when its own leaf test
+    /// ([`Bvh::leaf`]) finds a hit. Rays are grouped by their triangle-test axes
+    /// ([`SpaceLanes::by_axes`]), which the vertices' order follows. Returns the rays hit.
     ///
     /// # Safety
     /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
