@@ -729,8 +729,9 @@ impl RayLanes {
         while m != 0 {
             let i = m.trailing_zeros() as usize;
             m &= m - 1;
-            let j = if m != 0 { m.trailing_zeros() as usize } else { i };
-            m &= m.wrapping_sub(1);
+            // The next ray, or `i` again in the upper half where `i` is the last.
+            let j = if m == 0 { i } else { m.trailing_zeros() as usize };
+            m &= !(1 << j);
             let sel = |x: &[f32; PACKET]| _mm512_mask_mov_ps(_mm512_set1_ps(x[i]), 0xFF00, _mm512_set1_ps(x[j]));
             let mut tn = sel(&self.t_min);
             let mut tf = sel(&self.t_max);
