@@ -5,7 +5,7 @@
 use glam::{Vec2, Vec3};
 use illum_core::scene::{Scene, Shape};
 
-use crate::accel::{Bvh, Mask, Ray, RayPacket, TriHit, PACKET};
+use crate::accel::{Bvh, Mask, Ray, RayPacket, TriHit, TriLanes, PACKET};
 
 /// `Hit::light` of a surface that is not an area light.
 pub const NO_LIGHT: u32 = u32::MAX;
@@ -147,8 +147,10 @@ pub(crate) const OFFSET_REL: f32 = 1e-5;
 
 impl World {
     pub fn new(scene: &Scene) -> World {
-        let mut tris = Vec::new();
-        let mut tri_shading = Vec::new();
+        let n_tris: usize =
+            scene.objects.iter().map(|o| if let Shape::Mesh(m) = &o.shape { m.triangles.len() } else { 0 }).sum();
+        let mut tris = crate::accel::pages::huge_vec(n_tris);
+        let mut tri_shading = crate::accel::pages::huge_vec(n_tris);
         let (mut spheres, mut quads, mut planes) = (Vec::new(), Vec::new(), Vec::new());
         let mut emitters = Vec::new();
         let emission = |mat: u32| scene.materials.get(mat as usize).map(|m| m.emission).unwrap_or(Vec3::ZERO);
@@ -357,13 +359,14 @@ impl World {
             }
         }
         rays.t_max = t_hi;
-        let mut tri = [None; PACKET];
+        let mut tri = TriLanes::default();
         if !RECORDS {
-            self.bvh.intersect_rays(&rays, &mut tri);
-            for (i, h) in tri.iter().enumerate() {
-                if let Some(h) = h {
-                    hits.set_t(i, h.t);
-                }
+            self.bvh.intersect_lanes_hinted(&rays, &mut tri, crate::accel::RecordHint::default());
+            let mut m = tri.found;
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                hits.set_t(i, tri.t[i]);
             }
             return;
         }
@@ -373,34 +376,50 @@ impl World {
             addr: [self.tri_shading.as_ptr() as usize, self.tris.as_ptr() as usize],
             size: [std::mem::size_of::<TriShading>(), std::mem::size_of::<[Vec3; 3]>()],
         };
-        self.bvh.intersect_rays_hinted(&rays, &mut tri, hint);
+        // The hits in lanes rather than as one `Option<TriHit>` a ray (session 21, in process:
+        // 0.958 of the camera rays' time on Sponza and on the 1M sphere).
+        self.bvh.intersect_lanes_hinted(&rays, &mut tri, hint);
         // The hits' shading records and vertices requested all at once before any is read:
         // they lie in mesh order, mostly not in cache, and the records below would otherwise
         // wait for them a few at a time.
         #[cfg(target_arch = "x86_64")]
-        for h in tri.iter().flatten() {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            let k = h.prim as usize;
-            if let (Some(s), Some(v)) = (self.tri_shading.get(k), self.tris.get(k)) {
-                // SAFETY: SSE is in every x86-64 CPU; a prefetch reads nothing.
-                unsafe {
-                    _mm_prefetch::<_MM_HINT_T0>((s as *const TriShading).cast());
-                    _mm_prefetch::<_MM_HINT_T0>((v as *const [Vec3; 3]).cast());
+        {
+            let mut m = tri.found;
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let k = tri.prim[i] as usize;
+                if let (Some(s), Some(v)) = (self.tri_shading.get(k), self.tris.get(k)) {
+                    use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+                    // SAFETY: SSE is in every x86-64 CPU; a prefetch reads nothing.
+                    unsafe {
+                        _mm_prefetch::<_MM_HINT_T0>((s as *const TriShading).cast());
+                        _mm_prefetch::<_MM_HINT_T0>((v as *const [Vec3; 3]).cast());
+                    }
                 }
             }
         }
-        // `triangle_hit` lane by lane up to the shading normal's interpolation; its
+        // `triangle_hit` for every hit lane up to the shading normal's interpolation; its
         // normalisation and turn towards `ng` then for all lanes at once (ray by ray, a square
         // root and a division each took a tenth of Sponza's camera-ray time).
-        let mut tri_lanes: Mask = 0;
-        for (i, h) in tri.iter().enumerate() {
-            if let Some(h) = h {
-                hits.set(i, &self.triangle_record(h));
-                tri_lanes |= 1 << i;
-            }
+        if tri.found != 0 {
+            self.triangle_records(&tri, hits);
+            turn_normals(hits, tri.found);
         }
-        if tri_lanes != 0 {
-            turn_normals(hits, tri_lanes);
+    }
+
+    /// [`World::triangle_record`] of each hit lane of `tl` into `hits` (other lanes left as
+    /// they were). (Sixteen lanes at a time under AVX-512, the records' rows turned into
+    /// lanes by a 16×16 transpose, measured no faster: 0.99–1.00 of the time this takes,
+    /// session 21.)
+    #[inline(always)]
+    fn triangle_records(&self, tl: &TriLanes, hits: &mut HitLanes) {
+        let mut m = tl.found;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let h = TriHit { t: tl.t[i], prim: tl.prim[i], u: tl.u[i], v: tl.v[i] };
+            hits.set(i, &self.triangle_record(&h));
         }
     }
 

@@ -46,7 +46,7 @@ use std::mem::MaybeUninit;
 use super::presplit;
 use super::triangle::{self, Axis, Hit, RaySpace, TriVerts};
 use super::wide::{watertight4, Candidates, IaBundle, Node8, TravRay, Tri4, WIDTH};
-use super::{Ray, RayPacket, TriHit};
+use super::{Ray, RayPacket, TriHit, TriLanes};
 use glam::{BVec3A, Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
@@ -889,7 +889,10 @@ impl Bvh {
         let isa = Isa::best();
         // Every triangle's reference written in place (a known length: no pieces to join), a
         // degenerate one marked by an empty box and dropped after.
-        let mut refs: Vec<PrimRef> = Vec::with_capacity(tris.len());
+        // Room from the start for the spatial splits' references (below), so that it never
+        // moves (and leaves its huge pages).
+        let room = |n: usize| n + (SPATIAL_BUDGET * n as f64) as usize;
+        let mut refs: Vec<PrimRef> = super::pages::huge_vec(room(tris.len()));
         tris.par_iter()
             .enumerate()
             .map(|(i, t)| {
@@ -940,7 +943,7 @@ impl Bvh {
         if splits.iter().any(|&s| s > 0) {
             // Few triangles are cut (a fraction of the mesh): one sequential pass.
             let extra: usize = splits.iter().map(|&s| s as usize).sum();
-            let mut cut = Vec::with_capacity(refs.len() + extra);
+            let mut cut = super::pages::huge_vec(room(refs.len() + extra));
             let mut boxes = Vec::new();
             for (r, &s) in refs.iter().zip(&splits) {
                 if s == 0 {
@@ -965,7 +968,7 @@ impl Bvh {
         // free room, and leaves refer to where their references lie (the free slots between
         // are never read).
         let n = refs.len();
-        let cap = n + (SPATIAL_BUDGET * n as f64) as usize;
+        let cap = room(n);
         refs.resize(cap, refs[0]);
         let ctx = Ctx { area_scale, tris, spatial_area: SPATIAL_OVERLAP * bounds.half_area(area_scale) };
 
@@ -981,14 +984,14 @@ impl Bvh {
             pairs: &build_pairs,
             refs: &refs,
             tris,
-            nodes: Vec::with_capacity(build_pairs.len() / 2 + 1),
-            blocks: Vec::with_capacity(max_blocks),
+            nodes: super::pages::huge_vec(build_pairs.len() / 2 + 1),
+            blocks: super::pages::huge_vec(max_blocks),
             leaves: 0,
         };
         c.node(&[root]);
         let (mut nodes, mut blocks, leaves) = (c.nodes, c.blocks, c.leaves);
-        nodes.shrink_to_fit();
-        blocks.shrink_to_fit();
+        super::pages::shrink(&mut nodes);
+        super::pages::shrink(&mut blocks);
         // Stack entries pack node and block indices into REF_BITS bits (2^28 blocks: 1G
         // triangles).
         assert!(nodes.len().max(blocks.len()) < 1 << REF_BITS, "Bvh::build: too many triangles for 28-bit refs");
@@ -1087,9 +1090,34 @@ impl Bvh {
         self.intersect_rays_isa(self.isa, rays, out, hint)
     }
 
+    /// [`Bvh::intersect_rays_hinted`] with the hits in lanes: bit `i` of `out.found` set where
+    /// ray `i` hits, and then lane `i` of `t`, `prim`, `u` and `v` holds exactly the fields of
+    /// its [`TriHit`]; other lanes hold anything.
+    pub fn intersect_lanes_hinted(&self, rays: &RayPacket, out: &mut TriLanes, hint: RecordHint) {
+        self.intersect_lanes_isa(self.isa, rays, out, hint)
+    }
+
+    fn intersect_lanes_isa(&self, isa: Isa, rays: &RayPacket, out: &mut TriLanes, hint: RecordHint) {
+        out.found = 0;
+        self.intersect_best(isa, rays, hint, |best, t_max| {
+            (out.found, out.prim, out.u, out.v, out.t) = (best.found, best.prim, best.u, best.v, *t_max);
+        });
+    }
+
     fn intersect_rays_isa(&self, isa: Isa, rays: &RayPacket, out: &mut [Option<TriHit>], hint: RecordHint) {
         let out = &mut out[..rays.len];
         out.fill(None);
+        self.intersect_best(isa, rays, hint, |best, t_max| {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = best.get(i, t_max[i]).map(|(prim, h)| TriHit { t: h.t, prim, u: h.u, v: h.v });
+            }
+        });
+    }
+
+    /// The closest-hit packet traversal: `f` is given the rays' best hits and their `t_max`
+    /// lanes (a found lane's `t`); it is not called where no ray can hit anything.
+    #[inline(always)]
+    fn intersect_best(&self, isa: Isa, rays: &RayPacket, hint: RecordHint, f: impl FnOnce(&BestLanes, &[f32; PACKET])) {
         if self.tri_count == 0 {
             return;
         }
@@ -1126,9 +1154,7 @@ impl Bvh {
                 (_, false) => self.packet_baseline::<false>(p, &mut best),
                 (_, true) => self.packet_baseline::<true>(p, &mut best),
             }
-            for (i, o) in out.iter_mut().enumerate() {
-                *o = best.get(i, p.lanes.t_max[i]).map(|(prim, h)| TriHit { t: h.t, prim, u: h.u, v: h.v });
-            }
+            f(&best, &p.lanes.t_max);
         })
     }
 
@@ -3620,6 +3646,25 @@ mod tests {
                 for i in 0..len {
                     assert_eq!(hit_bits(hinted[i]), hit_bits(out[i]), "{isa:?} hinted packet lane {i}/{len}");
                 }
+            }
+            // In lanes (`TriLanes`), hinted or not: the same hits, and no lane past the rays.
+            let packet = RayPacket::from_rays(&rays[..len], &lo[..len], &hi[..len]);
+            let hint = if h & 2 != 0 {
+                RecordHint { addr: [0, usize::MAX - 4000], size: [56, 4096] }
+            } else {
+                RecordHint::default()
+            };
+            let mut lanes = TriLanes { found: Mask::MAX, ..TriLanes::default() };
+            bvh.intersect_lanes_isa(isa, &packet, &mut lanes, hint);
+            assert_eq!(lanes.found.checked_shr(len as u32).unwrap_or(0), 0, "{isa:?} lanes past the packet");
+            for (i, want) in out.iter().enumerate().take(len) {
+                let got = (lanes.found >> i & 1 != 0).then(|| TriHit {
+                    t: lanes.t[i],
+                    prim: lanes.prim[i],
+                    u: lanes.u[i],
+                    v: lanes.v[i],
+                });
+                assert_eq!(hit_bits(got), hit_bits(*want), "{isa:?} packet lane {i}/{len} in lanes");
             }
         }
     }

@@ -8,6 +8,7 @@
 //! overflow or underflow cases.
 
 mod bvh;
+pub mod pages;
 mod presplit;
 mod triangle;
 mod wide;
@@ -98,4 +99,21 @@ pub struct TriHit {
     pub prim: u32,
     pub u: f32,
     pub v: f32,
+}
+
+/// The closest hits of a packet's rays in lanes ([`Bvh::intersect_lanes_hinted`]): where bit
+/// `i` of `found` is set, lane `i` of the arrays holds the fields of ray `i`'s [`TriHit`].
+#[derive(Clone, Copy, Debug)]
+pub struct TriLanes {
+    pub found: Mask,
+    pub t: [f32; PACKET],
+    pub prim: [u32; PACKET],
+    pub u: [f32; PACKET],
+    pub v: [f32; PACKET],
+}
+
+impl Default for TriLanes {
+    fn default() -> Self {
+        TriLanes { found: 0, t: [0.0; PACKET], prim: [0; PACKET], u: [0.0; PACKET], v: [0.0; PACKET] }
+    }
 }
