@@ -2,7 +2,7 @@
 //! analytic shapes (spheres, quads, planes) tested exactly; and the area lights (emitters):
 //! every sphere, quad or mesh whose material has emission > 0.
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec3A};
 use illum_core::scene::{Scene, Shape};
 
 use crate::accel::{Bvh, Mask, Ray, RayPacket, TriHit, TriLanes, PACKET};
@@ -377,7 +377,10 @@ impl World {
             size: [std::mem::size_of::<TriShading>(), std::mem::size_of::<[Vec3; 3]>()],
         };
         // The hits in lanes rather than as one `Option<TriHit>` a ray (session 21, in process:
-        // 0.958 of the camera rays' time on Sponza and on the 1M sphere).
+        // 0.958 of the camera rays' time on Sponza and on the 1M sphere), and their records
+        // interpolated three lanes at a time and written straight into the lanes
+        // (`triangle_records`; in process 0.95 of the camera rays' time on Sponza, 0.98 on the
+        // sphere, 0.99 on the bunny).
         self.bvh.intersect_lanes_hinted(&rays, &mut tri, hint);
         // The hits' shading records and vertices requested all at once before any is read:
         // they lie in mesh order, mostly not in cache, and the records below would otherwise
@@ -409,18 +412,37 @@ impl World {
     }
 
     /// [`World::triangle_record`] of each hit lane of `tl` into `hits` (other lanes left as
-    /// they were). (Sixteen lanes at a time under AVX-512, the records' rows turned into
-    /// lanes by a 16×16 transpose, measured no faster: 0.99–1.00 of the time this takes,
-    /// session 21.)
+    /// they were), each lane's fields written straight from its interpolation. (Sixteen
+    /// lanes at a time under AVX-512, the records' rows turned into lanes by a 16×16
+    /// transpose, measured no faster: 0.99–1.00 of the time this takes, session 21.)
     #[inline(always)]
     fn triangle_records(&self, tl: &TriLanes, hits: &mut HitLanes) {
+        hits.hit |= tl.found;
         let mut m = tl.found;
         while m != 0 {
             let i = m.trailing_zeros() as usize;
             m &= m - 1;
-            let h = TriHit { t: tl.t[i], prim: tl.prim[i], u: tl.u[i], v: tl.v[i] };
-            hits.set(i, &self.triangle_record(&h));
+            let k = tl.prim[i] as usize;
+            let (s, p, ns) = self.interpolate(k, tl.u[i], tl.v[i]);
+            hits.t[i] = tl.t[i];
+            for a in 0..3 {
+                (hits.p[a][i], hits.ng[a][i], hits.ns[a][i]) = (p[a], s.ng[a], ns[a]);
+            }
+            (hits.material[i], hits.light[i]) = (s.material, s.light);
         }
+    }
+
+    /// Triangle `k`'s shading entry, and its point and shading normal (not unit) at
+    /// barycentrics `(u, v)`: `(1 − u − v)·x0 + u·x1 + v·x2`, three lanes at a time (each lane
+    /// the scalar operations, in that order).
+    #[inline(always)]
+    fn interpolate(&self, k: usize, u: f32, v: f32) -> (&TriShading, Vec3A, Vec3A) {
+        let (x, s) = (&self.tris[k], &self.tri_shading[k]);
+        let (w, u, v) = (Vec3A::splat(1.0 - u - v), Vec3A::splat(u), Vec3A::splat(v));
+        // By reference: a copy of the three vectors went through the stack in overlapping
+        // pieces whose reloads missed store forwarding (0.8 of Sponza's camera-ray speed).
+        let lerp = |a: &[Vec3; 3]| Vec3A::from(a[0]) * w + Vec3A::from(a[1]) * u + Vec3A::from(a[2]) * v;
+        (s, lerp(x), lerp(&s.n))
     }
 
     /// [`World::occluded`] for the rays of a packet at once (shadow rays of a pixel block):
@@ -537,12 +559,8 @@ impl World {
     /// not yet turned towards `ng`).
     #[inline(always)]
     fn triangle_record(&self, h: &TriHit) -> Hit {
-        let v = &self.tris[h.prim as usize];
-        let s = &self.tri_shading[h.prim as usize];
-        let w = 1.0 - h.u - h.v;
-        let ns = s.n[0] * w + s.n[1] * h.u + s.n[2] * h.v;
-        let p = v[0] * w + v[1] * h.u + v[2] * h.v;
-        Hit { t: h.t, p, ng: s.ng, ns, material: s.material, light: s.light }
+        let (s, p, ns) = self.interpolate(h.prim as usize, h.u, h.v);
+        Hit { t: h.t, p: p.into(), ng: s.ng, ns: ns.into(), material: s.material, light: s.light }
     }
 
     /// Whether anything lies on the ray with t in (t_min, t_max); `dir` must be unit length.
