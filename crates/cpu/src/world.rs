@@ -93,6 +93,37 @@ impl HitLanes {
         (self.material[i], self.light[i]) = (h.material, h.light);
     }
 
+    /// The lanes `m` := hits on a flat surface (a quad or a plane): each lane `j` exactly
+    /// `set(j, &Hit { t: t[j], p: p[·][j], ng: n, ns: n, material, light })`, all lanes at
+    /// once; where not `RECORDS`, only `set_t(j, t[j])`.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lanes of several arrays in step
+    fn set_flat<const RECORDS: bool>(
+        &mut self,
+        m: Mask,
+        t: &[f32; PACKET],
+        p: &[[f32; PACKET]; 3],
+        n: Vec3,
+        material: u32,
+        light: u32,
+    ) {
+        self.hit |= m;
+        select_lanes(&mut self.t, t, m);
+        if !RECORDS {
+            return;
+        }
+        for j in 0..PACKET {
+            let take = m >> j & 1 != 0;
+            for a in 0..3 {
+                self.p[a][j] = if take { p[a][j] } else { self.p[a][j] };
+                self.ng[a][j] = if take { n[a] } else { self.ng[a][j] };
+                self.ns[a][j] = if take { n[a] } else { self.ns[a][j] };
+            }
+            self.material[j] = if take { material } else { self.material[j] };
+            self.light[j] = if take { light } else { self.light[j] };
+        }
+    }
+
     /// Lane `i` hit at `t`, its record left as it was ([`World::distances_lanes`]).
     #[inline(always)]
     fn set_t(&mut self, i: usize, t: f32) {
@@ -332,30 +363,29 @@ impl World {
             }
         }
         let (mut t, mut pt) = ([0.0f32; PACKET], [[0.0f32; PACKET]; 3]);
+        // Quads and planes: each hit lane's fields written for all lanes at once (rather than a
+        // `Hit` lane by lane: session 21, in process 0.89 of the bunny's camera-ray time, whose
+        // ground quad most rays hit, and 0.95 of the sphere's, whose ground plane most hit).
         for q in &self.quads {
-            let mut m = quad_all(q, &rays, &t_hi, &mut t, &mut pt);
-            while m != 0 {
-                let i = m.trailing_zeros() as usize;
-                m &= m - 1;
-                t_hi[i] = t[i];
-                if RECORDS {
-                    hits.set(i, &q.hit(t[i], Vec3::new(pt[0][i], pt[1][i], pt[2][i])));
-                } else {
-                    hits.set_t(i, t[i]);
-                }
+            let m = quad_all(q, &rays, &t_hi, &mut t, &mut pt);
+            if m != 0 {
+                select_lanes(&mut t_hi, &t, m);
+                hits.set_flat::<RECORDS>(m, &t, &pt, q.normal, q.material, q.light);
             }
         }
         for pl in &self.planes {
-            let mut m = plane_all(pl, &rays, &t_hi, &mut t);
-            while m != 0 {
-                let i = m.trailing_zeros() as usize;
-                m &= m - 1;
-                t_hi[i] = t[i];
+            let m = plane_all(pl, &rays, &t_hi, &mut t);
+            if m != 0 {
+                select_lanes(&mut t_hi, &t, m);
                 if RECORDS {
-                    hits.set(i, &pl.hit(t[i], rays.origin(i) + rays.dir(i) * t[i]));
-                } else {
-                    hits.set_t(i, t[i]);
+                    // `origin + dir·t`, glam's operations lane by lane.
+                    for a in 0..3 {
+                        for j in 0..PACKET {
+                            pt[a][j] = rays.org[a][j] + rays.dir[a][j] * t[j];
+                        }
+                    }
                 }
+                hits.set_flat::<RECORDS>(m, &t, &pt, pl.normal, pl.material, NO_LIGHT);
             }
         }
         rays.t_max = t_hi;
@@ -824,6 +854,14 @@ fn quad_all(q: &Quad, p: &RayPacket, t_hi: &[f32; PACKET], t: &mut [f32; PACKET]
         }
     }
     lane_mask(&hit, p.len)
+}
+
+/// `dst[j] := src[j]` for the lanes `j` of `m`, all lanes at once.
+#[inline(always)]
+fn select_lanes(dst: &mut [f32; PACKET], src: &[f32; PACKET], m: Mask) {
+    for j in 0..PACKET {
+        dst[j] = if m >> j & 1 != 0 { src[j] } else { dst[j] };
+    }
 }
 
 /// The shading normals `hits.ns` of the lanes in `lanes` (interpolated, not yet unit)
