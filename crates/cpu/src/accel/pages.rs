@@ -39,8 +39,9 @@ fn advise(start: *const u8, bytes: usize) {
     let (lo, hi) = (start as usize, start as usize + bytes);
     let (a, b) = (lo.next_multiple_of(HUGE), hi / HUGE * HUGE);
     if a < b {
-        // SAFETY: the range lies inside the Vec's own allocation, which is not yet touched;
-        // MADV_HUGEPAGE changes no contents (a failure leaves the pages as they are).
+        // SAFETY: the range lies inside the Vec's own allocation (fresh from the allocator,
+        // its contents not yet the Vec's); MADV_HUGEPAGE changes no contents, only which
+        // pages back the range from now on (a failure leaves them as they are).
         unsafe {
             libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE);
         }
