@@ -107,8 +107,7 @@ impl HitLanes {
         material: u32,
         light: u32,
     ) {
-        self.hit |= m;
-        select_lanes(&mut self.t, t, m);
+        self.set_ts(m, t);
         if !RECORDS {
             return;
         }
@@ -122,6 +121,13 @@ impl HitLanes {
             self.material[j] = if take { material } else { self.material[j] };
             self.light[j] = if take { light } else { self.light[j] };
         }
+    }
+
+    /// The lanes `m` hit at `t[j]`, their records left as they were, all lanes at once.
+    #[inline(always)]
+    fn set_ts(&mut self, m: Mask, t: &[f32; PACKET]) {
+        self.hit |= m;
+        select_lanes(&mut self.t, t, m);
     }
 
     /// Lane `i` hit at `t`, its record left as it was ([`World::distances_lanes`]).
@@ -392,12 +398,7 @@ impl World {
         let mut tri = TriLanes::default();
         if !RECORDS {
             self.bvh.intersect_lanes_hinted(&rays, &mut tri, crate::accel::RecordHint::default());
-            let mut m = tri.found;
-            while m != 0 {
-                let i = m.trailing_zeros() as usize;
-                m &= m - 1;
-                hits.set_t(i, tri.t[i]);
-            }
+            hits.set_ts(tri.found, &tri.t);
             return;
         }
         // The records' entries requested as soon as the traversal finds each hit (and again
@@ -447,14 +448,13 @@ impl World {
     /// transpose, measured no faster: 0.99–1.00 of the time this takes, session 21.)
     #[inline(always)]
     fn triangle_records(&self, tl: &TriLanes, hits: &mut HitLanes) {
-        hits.hit |= tl.found;
+        hits.set_ts(tl.found, &tl.t);
         let mut m = tl.found;
         while m != 0 {
             let i = m.trailing_zeros() as usize;
             m &= m - 1;
             let k = tl.prim[i] as usize;
             let (s, p, ns) = self.interpolate(k, tl.u[i], tl.v[i]);
-            hits.t[i] = tl.t[i];
             for a in 0..3 {
                 (hits.p[a][i], hits.ng[a][i], hits.ns[a][i]) = (p[a], s.ng[a], ns[a]);
             }
@@ -470,7 +470,7 @@ impl World {
         let (x, s) = (&self.tris[k], &self.tri_shading[k]);
         let (w, u, v) = (Vec3A::splat(1.0 - u - v), Vec3A::splat(u), Vec3A::splat(v));
         // By reference: a copy of the three vectors went through the stack in overlapping
-        // pieces whose reloads missed store forwarding (0.8 of Sponza's camera-ray speed).
+        // pieces whose reloads missed store forwarding (0.82 of Sponza's camera-ray speed).
         let lerp = |a: &[Vec3; 3]| Vec3A::from(a[0]) * w + Vec3A::from(a[1]) * u + Vec3A::from(a[2]) * v;
         (s, lerp(x), lerp(&s.n))
     }
