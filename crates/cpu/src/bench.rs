@@ -256,8 +256,8 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
 }
 
 /// The hits of `rays` cast in packets of [`crate::accel::PACKET`] from their first ray's
-/// origin with [`World::intersect_lanes`] (`records`: the renderer's query) or
-/// [`World::distances_lanes`] (the distances alone, as Embree's query returns them), compiled
+/// origin with [`World::intersect_lanes_in`] (`records`: the renderer's query) or
+/// [`World::distances_lanes_in`] (the distances alone, as Embree's query returns them), compiled
 /// as the trace engine compiles its call (inside its AVX2 block shading where the CPU has
 /// AVX2), so that the figure is the renderer's own.
 fn primary_packets(world: &World, rays: &[BenchRay], records: bool) -> usize {
@@ -266,14 +266,17 @@ fn primary_packets(world: &World, rays: &[BenchRay], records: bool) -> usize {
         let mut hits = 0;
         let mut out = crate::world::HitLanes::default();
         let mut dirs = [Vec3::ZERO; crate::accel::PACKET];
+        // One packet for all, as the trace engine keeps one per thread.
+        let mut packet = crate::accel::RayPacket::default();
         for p in rays.chunks(crate::accel::PACKET) {
             for (d, r) in dirs.iter_mut().zip(p) {
                 *d = r.dir;
             }
+            let (o, d) = (p[0].origin, &dirs[..p.len()]);
             if records {
-                world.intersect_lanes(p[0].origin, &dirs[..p.len()], 0.0, f32::INFINITY, &mut out);
+                world.intersect_lanes_in(o, d, 0.0, f32::INFINITY, &mut out, &mut packet);
             } else {
-                world.distances_lanes(p[0].origin, &dirs[..p.len()], 0.0, f32::INFINITY, &mut out);
+                world.distances_lanes_in(o, d, 0.0, f32::INFINITY, &mut out, &mut packet);
             }
             hits += out.hit.count_ones() as usize;
         }
@@ -312,9 +315,11 @@ fn occluded_packets(world: &World, rays: &[BenchRay], coherent: bool) -> usize {
     #[inline(always)]
     fn cast(world: &World, rays: &[BenchRay], coherent: bool) -> usize {
         let mut hits = 0;
+        // One packet for all, as the trace engine keeps one per thread (its lanes past a
+        // packet's length hold earlier rays: never read).
+        let mut packet = crate::accel::RayPacket::default();
         for run in rays.chunk_by(|a, b| a.packet == b.packet) {
             for p in run.chunks(crate::accel::PACKET) {
-                let mut packet = crate::accel::RayPacket::default();
                 for (i, r) in p.iter().enumerate() {
                     packet.set(i, r.origin, r.dir, 0.0, r.t_max);
                 }

@@ -88,6 +88,50 @@ impl<const N: usize> Default for PointLanes<N> {
     }
 }
 
+/// The lanes of one block's shading ([`Tracer::shade_block`]) that it writes before it reads
+/// them: kept per thread ([`with_block_lanes`]) rather than zeroed afresh for every block
+/// (kilobytes a block).
+struct BlockLanes {
+    hits: HitLanes,
+    pl: PointLanes<{ crate::accel::PACKET }>,
+    emission: [[f32; crate::accel::PACKET]; 3],
+    dir: [[f32; crate::accel::PACKET]; 3],
+    /// The camera rays ([`World::intersect_lanes_in`]), the shadow rays of one light
+    /// ([`Tracer::direct_soa`]) and the occlusion rays by octant ([`Tracer::occlusion_block`]).
+    camera: RayPacket,
+    shadow: RayPacket,
+    buckets: [RayPacket; 8],
+}
+
+impl Default for BlockLanes {
+    fn default() -> Self {
+        let lanes = [[0.0f32; crate::accel::PACKET]; 3];
+        let packet = RayPacket::default();
+        BlockLanes {
+            hits: HitLanes::default(),
+            pl: PointLanes::default(),
+            emission: lanes,
+            dir: lanes,
+            camera: packet,
+            shadow: packet,
+            buckets: [packet; 8],
+        }
+    }
+}
+
+/// Runs `f` with this thread's [`BlockLanes`], as the last block left them.
+#[inline(always)]
+fn with_block_lanes<R>(f: impl FnOnce(&mut BlockLanes) -> R) -> R {
+    thread_local! {
+        static BLOCK: std::cell::RefCell<Box<BlockLanes>> = std::cell::RefCell::new(Box::default());
+    }
+    BLOCK.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut b) => f(&mut b),
+        // Not reached (no block shading starts another), but a nested use would get its own.
+        Err(_) => f(&mut Box::default()),
+    })
+}
+
 /// Occlusion ray `s` of `k` around shading normal `n` (geometric normal `ng`): stratified,
 /// cosine-distributed, drawn from `rng` with the point's `key`.
 #[inline(always)]
@@ -213,6 +257,7 @@ impl<'a> Tracer<'a> {
         need: crate::accel::Mask,
         rngs: &mut [Rng],
         rays: &mut u64,
+        buckets: &mut [RayPacket; 8],
     ) -> [f32; crate::accel::PACKET] {
         const P: usize = crate::accel::PACKET;
         let mut a = [1.0f32; P];
@@ -222,7 +267,10 @@ impl<'a> Tracer<'a> {
         }
         let dist = self.scene.ambient.occlusion_distance;
         let mut blocked = [0u32; P];
-        let mut buckets = [RayPacket::default(); 8];
+        // The buckets may hold anything past their lengths (every lane below is written first).
+        for b in buckets.iter_mut() {
+            b.len = 0;
+        }
         let mut owner = [[0u8; P]; 8];
         let cast = |b: &mut RayPacket, owner: &[u8; P], blocked: &mut [u32; P], rays: &mut u64| {
             *rays += b.len as u64;
@@ -358,7 +406,7 @@ impl<'a> Tracer<'a> {
             pl.mat.set(j, &self.scene.materials[pt.hit.material as usize]);
         }
         let (mut lit_rays, mut blocked_rays) = ([0u32; N], [0u32; N]);
-        self.direct_soa(&pl, &mut acc, &mut lit_rays, &mut blocked_rays, rays);
+        self.direct_soa(&pl, &mut acc, &mut lit_rays, &mut blocked_rays, rays, &mut RayPacket::default());
         let lane = |x: &[[f32; N]; 3], j: usize| Vec3::new(x[0][j], x[1][j], x[2][j]);
         for (j, pt) in pts.iter_mut().enumerate() {
             pt.out.terms = Terms {
@@ -382,6 +430,7 @@ impl<'a> Tracer<'a> {
         lit_rays: &mut [u32; N],
         blocked_rays: &mut [u32; N],
         rays: &mut u64,
+        packet: &mut RayPacket,
     ) {
         let (p, n, ng, v) = (&pl.p, &pl.n, &pl.ng, &pl.v);
         let mut step = [0.0f32; N];
@@ -391,8 +440,10 @@ impl<'a> Tracer<'a> {
             let big = |a: f32, b: f32| if a > b { a } else { b };
             step[j] = crate::world::OFFSET_REL * (big(big(p[0][j].abs(), p[1][j].abs()), p[2][j].abs()) + floor);
         }
-        // Lane j of the packet is point j's shadow ray; t_min stays 0.
-        let mut packet = RayPacket { len: N, ..Default::default() };
+        // Lane j of the packet is point j's shadow ray (`packet` may hold anything: every lane
+        // below N is written before the packet is cast).
+        packet.len = N;
+        packet.t_min[..N].fill(0.0);
         for light in &self.lights {
             let mut ls = light.sample_lanes(p);
             // Facing the light: N·L > 0 and E > 0 (S_i is then 1 unless a shadow ray is blocked).
@@ -434,7 +485,7 @@ impl<'a> Tracer<'a> {
                         let hit = self.world.occluded(packet.origin(i), packet.dir(i), 0.0, packet.t_max[i]);
                         crate::accel::Mask::from(hit) << i
                     }
-                    _ => self.world.occluded_lanes_coherent(&packet, cast),
+                    _ => self.world.occluded_lanes_coherent(packet, cast),
                 }
             } else {
                 0
@@ -531,42 +582,48 @@ impl Integrator for Tracer<'_> {
     /// exactly the hits of ray-by-ray tracing), then every hit shaded in lanes
     /// ([`Tracer::shade_block`]), each pixel bit for bit what `radiance` gives for it.
     fn radiance_block(&self, origin: Vec3, dirs: &[Vec3], rngs: &mut [Rng], rays: &mut u64, out: &mut [Vec3]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            /// # Safety
-            /// The CPU must support AVX2.
-            #[target_feature(enable = "avx2")]
-            unsafe fn avx2(
-                t: &Tracer,
-                origin: Vec3,
-                dirs: &[Vec3],
-                rngs: &mut [Rng],
-                rays: &mut u64,
-                out: &mut [Vec3],
-            ) {
-                t.shade_block(origin, dirs, rngs, rays, out)
+        // The thread's lanes are fetched here, outside the functions compiled for the vector
+        // instruction sets: a closure does not inherit a function's target features.
+        with_block_lanes(|b| {
+            #[cfg(target_arch = "x86_64")]
+            {
+                /// # Safety
+                /// The CPU must support AVX2.
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2(
+                    t: &Tracer,
+                    origin: Vec3,
+                    dirs: &[Vec3],
+                    rngs: &mut [Rng],
+                    rays: &mut u64,
+                    out: &mut [Vec3],
+                    b: &mut BlockLanes,
+                ) {
+                    t.shade_block(origin, dirs, rngs, rays, out, b)
+                }
+                /// # Safety
+                /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
+                #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+                unsafe fn avx512(
+                    t: &Tracer,
+                    origin: Vec3,
+                    dirs: &[Vec3],
+                    rngs: &mut [Rng],
+                    rays: &mut u64,
+                    out: &mut [Vec3],
+                    b: &mut BlockLanes,
+                ) {
+                    t.shade_block(origin, dirs, rngs, rays, out, b)
+                }
+                match crate::accel::Isa::best() {
+                    // SAFETY: `Isa::best` names only what the CPU has.
+                    crate::accel::Isa::Avx512 => return unsafe { avx512(self, origin, dirs, rngs, rays, out, b) },
+                    crate::accel::Isa::Avx2 => return unsafe { avx2(self, origin, dirs, rngs, rays, out, b) },
+                    crate::accel::Isa::Baseline => {}
+                }
             }
-            /// # Safety
-            /// The CPU must support AVX2 and AVX-512 F, VL, BW and DQ.
-            #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
-            unsafe fn avx512(
-                t: &Tracer,
-                origin: Vec3,
-                dirs: &[Vec3],
-                rngs: &mut [Rng],
-                rays: &mut u64,
-                out: &mut [Vec3],
-            ) {
-                t.shade_block(origin, dirs, rngs, rays, out)
-            }
-            match crate::accel::Isa::best() {
-                // SAFETY: `Isa::best` names only what the CPU has.
-                crate::accel::Isa::Avx512 => return unsafe { avx512(self, origin, dirs, rngs, rays, out) },
-                crate::accel::Isa::Avx2 => return unsafe { avx2(self, origin, dirs, rngs, rays, out) },
-                crate::accel::Isa::Baseline => {}
-            }
-        }
-        self.shade_block(origin, dirs, rngs, rays, out)
+            self.shade_block(origin, dirs, rngs, rays, out, b)
+        })
     }
 }
 
@@ -575,17 +632,26 @@ impl Tracer<'_> {
     /// every hit of the block at once, with the same operations lane by lane; the ambient
     /// term's occlusion rays, area lights and mirrors (which draw from a pixel's stream or
     /// recurse) point by point, as `shade` does them.
+    ///
+    /// The lanes of `b` may hold anything (the last block's values): each lane read is
+    /// written first, or belongs to no point and goes nowhere.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // lane loops index several arrays by one lane
-    fn shade_block(&self, origin: Vec3, dirs: &[Vec3], rngs: &mut [Rng], rays: &mut u64, out: &mut [Vec3]) {
+    fn shade_block(
+        &self,
+        origin: Vec3,
+        dirs: &[Vec3],
+        rngs: &mut [Rng],
+        rays: &mut u64,
+        out: &mut [Vec3],
+        b: &mut BlockLanes,
+    ) {
         const P: usize = crate::accel::PACKET;
         let k = dirs.len();
-        let mut hits = HitLanes::default();
-        self.world.intersect_lanes(origin, dirs, 0.0, f32::INFINITY, &mut hits);
-        let mut pl = PointLanes::<P>::default();
+        let BlockLanes { hits, pl, emission, dir, camera, shadow, buckets } = b;
+        self.world.intersect_lanes_in(origin, dirs, 0.0, f32::INFINITY, hits, camera);
         let mut acc = TermLanes::<P>::default();
-        let (mut emission, mut mirror) = ([[0.0f32; P]; 3], [[0.0f32; P]; 3]);
-        let mut dir = [[0.0f32; P]; 3];
+        let mut mirror = [[0.0f32; P]; 3];
         for (i, d) in dirs.iter().enumerate() {
             for a in 0..3 {
                 dir[a][i] = d[a];
@@ -656,7 +722,7 @@ impl Tracer<'_> {
                 need |= crate::accel::Mask::from(self.scene.materials[hits.material[i] as usize].ambient != Vec3::ZERO)
                     << i;
             }
-            let a = self.occlusion_block(&pl, need, rngs, rays);
+            let a = self.occlusion_block(pl, need, rngs, rays, buckets);
             let mut m = need;
             while m != 0 {
                 let i = m.trailing_zeros() as usize;
@@ -670,7 +736,7 @@ impl Tracer<'_> {
         }
         if !self.lights.is_empty() {
             let (mut lit, mut blocked) = ([0u32; P], [0u32; P]);
-            self.direct_soa(&pl, &mut acc, &mut lit, &mut blocked, rays);
+            self.direct_soa(pl, &mut acc, &mut lit, &mut blocked, rays, shadow);
         }
         // `shade_end`: area lights and mirrors point by point.
         let mut m = end;

@@ -326,7 +326,23 @@ impl World {
     /// lane.
     #[inline(always)]
     pub fn intersect_lanes(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, hits: &mut HitLanes) {
-        self.lanes_with::<true>(origin, dirs, t_min, t_max, hits)
+        self.lanes_with::<true>(origin, dirs, t_min, t_max, hits, &mut RayPacket::default())
+    }
+
+    /// [`World::intersect_lanes`] with the rays set up in `rays`, whatever it holds: the same
+    /// hits. For a caller that keeps one packet from block to block rather than have a fresh
+    /// one zeroed for each.
+    #[inline(always)]
+    pub fn intersect_lanes_in(
+        &self,
+        origin: Vec3,
+        dirs: &[Vec3],
+        t_min: f32,
+        t_max: f32,
+        hits: &mut HitLanes,
+        rays: &mut RayPacket,
+    ) {
+        self.lanes_with::<true>(origin, dirs, t_min, t_max, hits, rays)
     }
 
     /// [`World::intersect_lanes`] without the hits' records: only `hits.hit` and `hits.t` are
@@ -334,7 +350,22 @@ impl World {
     /// what Embree's closest-hit query returns, for a like-for-like comparison (`illum bench`).
     #[inline(always)]
     pub fn distances_lanes(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, hits: &mut HitLanes) {
-        self.lanes_with::<false>(origin, dirs, t_min, t_max, hits)
+        self.lanes_with::<false>(origin, dirs, t_min, t_max, hits, &mut RayPacket::default())
+    }
+
+    /// [`World::distances_lanes`] with the rays set up in `rays`, as
+    /// [`World::intersect_lanes_in`].
+    #[inline(always)]
+    pub fn distances_lanes_in(
+        &self,
+        origin: Vec3,
+        dirs: &[Vec3],
+        t_min: f32,
+        t_max: f32,
+        hits: &mut HitLanes,
+        rays: &mut RayPacket,
+    ) {
+        self.lanes_with::<false>(origin, dirs, t_min, t_max, hits, rays)
     }
 
     #[allow(clippy::needless_range_loop)] // lanes indexed in step with the ray packet's
@@ -346,9 +377,10 @@ impl World {
         t_min: f32,
         t_max: f32,
         hits: &mut HitLanes,
+        rays: &mut RayPacket,
     ) {
         assert!(dirs.len() <= PACKET, "World::intersect_lanes");
-        let mut rays = RayPacket::default();
+        // Lanes from `dirs.len()` on may hold anything: every use below is of lanes below it.
         for (i, d) in dirs.iter().enumerate() {
             rays.set(i, origin, *d, t_min, t_max);
         }
@@ -373,14 +405,14 @@ impl World {
         // `Hit` lane by lane: session 21, in process 0.89 of the bunny's camera-ray time, whose
         // ground quad most rays hit, and 0.95 of the sphere's, whose ground plane most hit).
         for q in &self.quads {
-            let m = quad_all(q, &rays, &t_hi, &mut t, &mut pt);
+            let m = quad_all(q, rays, &t_hi, &mut t, &mut pt);
             if m != 0 {
                 select_lanes(&mut t_hi, &t, m);
                 hits.set_flat::<RECORDS>(m, &t, &pt, q.normal, q.material, q.light);
             }
         }
         for pl in &self.planes {
-            let m = plane_all(pl, &rays, &t_hi, &mut t);
+            let m = plane_all(pl, rays, &t_hi, &mut t);
             if m != 0 {
                 select_lanes(&mut t_hi, &t, m);
                 if RECORDS {
@@ -397,7 +429,7 @@ impl World {
         rays.t_max = t_hi;
         let mut tri = TriLanes::default();
         if !RECORDS {
-            self.bvh.intersect_lanes_hinted(&rays, &mut tri, crate::accel::RecordHint::default());
+            self.bvh.intersect_lanes_hinted(rays, &mut tri, crate::accel::RecordHint::default());
             hits.set_ts(tri.found, &tri.t);
             return;
         }
@@ -412,7 +444,7 @@ impl World {
         // interpolated three lanes at a time and written straight into the lanes
         // (`triangle_records`; in process 0.95 of the camera rays' time on Sponza, 0.98 on the
         // sphere, 0.99 on the bunny).
-        self.bvh.intersect_lanes_hinted(&rays, &mut tri, hint);
+        self.bvh.intersect_lanes_hinted(rays, &mut tri, hint);
         // The hits' shading records and vertices requested all at once before any is read:
         // they lie in mesh order, mostly not in cache, and the records below would otherwise
         // wait for them a few at a time.
