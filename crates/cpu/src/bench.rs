@@ -256,8 +256,8 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
 }
 
 /// The hits of `rays` cast in packets of [`crate::accel::PACKET`] from their first ray's
-/// origin with [`World::intersect_lanes_in`] (`records`: the renderer's query) or
-/// [`World::distances_lanes_in`] (the distances alone, as Embree's query returns them), compiled
+/// origin with [`World::intersect_lanes`] (`records`: the renderer's query) or
+/// [`World::distances_lanes`] (the distances alone, as Embree's query returns them), compiled
 /// as the trace engine compiles its call (inside its AVX2 block shading where the CPU has
 /// AVX2), so that the figure is the renderer's own.
 fn primary_packets(world: &World, rays: &[BenchRay], records: bool) -> usize {
@@ -274,9 +274,9 @@ fn primary_packets(world: &World, rays: &[BenchRay], records: bool) -> usize {
             }
             let (o, d) = (p[0].origin, &dirs[..p.len()]);
             if records {
-                world.intersect_lanes_in(o, d, 0.0, f32::INFINITY, &mut out, &mut packet);
+                world.intersect_lanes(o, d, 0.0, f32::INFINITY, &mut out, &mut packet);
             } else {
-                world.distances_lanes_in(o, d, 0.0, f32::INFINITY, &mut out, &mut packet);
+                world.distances_lanes(o, d, 0.0, f32::INFINITY, &mut out, &mut packet);
             }
             hits += out.hit.count_ones() as usize;
         }

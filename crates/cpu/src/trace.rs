@@ -96,7 +96,7 @@ struct BlockLanes {
     pl: PointLanes<{ crate::accel::PACKET }>,
     emission: [[f32; crate::accel::PACKET]; 3],
     dir: [[f32; crate::accel::PACKET]; 3],
-    /// The camera rays ([`World::intersect_lanes_in`]), the shadow rays of one light
+    /// The camera rays ([`World::intersect_lanes`]), the shadow rays of one light
     /// ([`Tracer::direct_soa`]) and the occlusion rays by octant ([`Tracer::occlusion_block`]).
     camera: RayPacket,
     shadow: RayPacket,
@@ -649,7 +649,7 @@ impl Tracer<'_> {
         const P: usize = crate::accel::PACKET;
         let k = dirs.len();
         let BlockLanes { hits, pl, emission, dir, camera, shadow, buckets } = b;
-        self.world.intersect_lanes_in(origin, dirs, 0.0, f32::INFINITY, hits, camera);
+        self.world.intersect_lanes(origin, dirs, 0.0, f32::INFINITY, hits, camera);
         let mut acc = TermLanes::<P>::default();
         let mut mirror = [[0.0f32; P]; 3];
         for (i, d) in dirs.iter().enumerate() {

@@ -323,17 +323,11 @@ impl World {
     /// rays of a pixel block), traced through the BVH together, the hits struct of arrays:
     /// lane `i` holds exactly the fields of `intersect(origin, dirs[i], t_min, t_max)`'s hit,
     /// where bit `i` of `hits.hit` is set. For an engine that shades a block's hits lane by
-    /// lane.
+    /// lane. The rays are set up in `rays`, whatever it holds (lanes past `dirs.len()` are
+    /// never read), so that a caller can keep one packet from block to block rather than
+    /// have a fresh one zeroed for each.
     #[inline(always)]
-    pub fn intersect_lanes(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, hits: &mut HitLanes) {
-        self.lanes_with::<true>(origin, dirs, t_min, t_max, hits, &mut RayPacket::default())
-    }
-
-    /// [`World::intersect_lanes`] with the rays set up in `rays`, whatever it holds: the same
-    /// hits. For a caller that keeps one packet from block to block rather than have a fresh
-    /// one zeroed for each.
-    #[inline(always)]
-    pub fn intersect_lanes_in(
+    pub fn intersect_lanes(
         &self,
         origin: Vec3,
         dirs: &[Vec3],
@@ -349,14 +343,7 @@ impl World {
     /// written (the same bits), the other fields are left as they were. A depth query; and
     /// what Embree's closest-hit query returns, for a like-for-like comparison (`illum bench`).
     #[inline(always)]
-    pub fn distances_lanes(&self, origin: Vec3, dirs: &[Vec3], t_min: f32, t_max: f32, hits: &mut HitLanes) {
-        self.lanes_with::<false>(origin, dirs, t_min, t_max, hits, &mut RayPacket::default())
-    }
-
-    /// [`World::distances_lanes`] with the rays set up in `rays`, as
-    /// [`World::intersect_lanes_in`].
-    #[inline(always)]
-    pub fn distances_lanes_in(
+    pub fn distances_lanes(
         &self,
         origin: Vec3,
         dirs: &[Vec3],

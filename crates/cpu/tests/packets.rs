@@ -155,12 +155,15 @@ fn lane_hits_equal_one_ray_at_a_time() {
             .map(|(x, y)| frame.direction(x as f32 + 0.5, y as f32 + 0.5))
             .collect();
         let (mut hit, mut missed) = (0, 0);
+        // One packet for all blocks, as the renderer keeps one: its lanes past a block's
+        // length hold the last blocks' rays.
+        let mut rays = illum_cpu::accel::RayPacket::default();
         for (b, block) in dirs.chunks(illum_cpu::accel::PACKET - (dirs.len() / 7) % 5).enumerate() {
             let mut lanes = illum_cpu::world::HitLanes::default();
-            world.intersect_lanes(frame.origin, block, 0.0, f32::INFINITY, &mut lanes);
+            world.intersect_lanes(frame.origin, block, 0.0, f32::INFINITY, &mut lanes, &mut rays);
             // The distances alone: the same mask and bits, nothing else written.
             let mut bare = illum_cpu::world::HitLanes::default();
-            world.distances_lanes(frame.origin, block, 0.0, f32::INFINITY, &mut bare);
+            world.distances_lanes(frame.origin, block, 0.0, f32::INFINITY, &mut bare, &mut rays);
             assert_eq!(bare.hit, lanes.hit, "{name}: block {b}");
             for i in (0..block.len()).filter(|i| lanes.hit >> i & 1 != 0) {
                 assert_eq!(bare.t[i].to_bits(), lanes.t[i].to_bits(), "{name}: block {b} lane {i}");
