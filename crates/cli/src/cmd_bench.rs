@@ -178,8 +178,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         illum_cpu::accel::PACKET
     );
     println!(
-        "  {:<16} {:>10.3} (packets, distances alone: no hit point, normal or material, as Embree's query)",
-        "primary, t only", r.primary_hits_only_mrays
+        "  {:<16} {:>10.3} (packets, distances and geometric normals: no hit point, shading normal or \
+         material, as Embree's query)",
+        "primary, t+Ng", r.primary_hits_only_mrays
     );
     row("shadow Mrays/s", |t| t.shadow_mrays, Some(|p| p.shadow));
     println!(
@@ -199,7 +200,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(p) = r.embree_paired {
         println!(
             "  illum/embree rays timed frame by frame in turn ({} rounds, median of each round's ratio; the \
-             ratio column above): primary {:.2} (distances alone {:.2}), shadow {:.2}, AO {:.2}",
+             ratio column above): primary {:.2} (t+Ng {:.2}), shadow {:.2}, AO {:.2}",
             opts.runs.max(5),
             p.primary,
             p.primary_hits_only,

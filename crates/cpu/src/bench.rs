@@ -84,9 +84,10 @@ pub struct BenchReport {
     /// steadier than `illum` over `embree`, whose figures are timed one after the other
     /// (feature `embree-baseline`).
     pub embree_paired: Option<Paired>,
-    /// illum's primary rays in packets, their distances alone ([`World::distances_lanes`]):
-    /// without the shading records (hit point, interpolated normal, material) that
-    /// `illum.primary_mrays` includes and Embree's figure does not.
+    /// illum's primary rays in packets, their distances and geometric normals alone
+    /// ([`World::geometry_lanes`], what Embree's query returns): without the shading records
+    /// (hit point, interpolated shading normal, material) that `illum.primary_mrays` includes
+    /// and Embree's figure does not.
     pub primary_hits_only_mrays: f64,
     /// The instruction set illum's rays and frame ran on ([`crate::accel::Isa::best`]).
     pub isa: crate::accel::Isa,
@@ -100,8 +101,8 @@ pub struct Paired {
     pub primary: f64,
     pub shadow: f64,
     pub ao: f64,
-    /// illum's primary rays with their distances alone (`primary_hits_only_mrays`, what
-    /// Embree's query returns) against Embree's primary rays.
+    /// illum's primary rays with their distances and geometric normals alone
+    /// (`primary_hits_only_mrays`, what Embree's query returns) against Embree's primary rays.
     pub primary_hits_only: f64,
 }
 
@@ -257,7 +258,7 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
 
 /// The hits of `rays` cast in packets of [`crate::accel::PACKET`] from their first ray's
 /// origin with [`World::intersect_lanes`] (`records`: the renderer's query) or
-/// [`World::distances_lanes`] (the distances alone, as Embree's query returns them), compiled
+/// [`World::geometry_lanes`] (distances and geometric normals, as Embree's query returns them), compiled
 /// as the trace engine compiles its call (inside its AVX2 block shading where the CPU has
 /// AVX2), so that the figure is the renderer's own.
 fn primary_packets(world: &World, rays: &[BenchRay], records: bool) -> usize {
@@ -276,7 +277,7 @@ fn primary_packets(world: &World, rays: &[BenchRay], records: bool) -> usize {
             if records {
                 world.intersect_lanes(o, d, 0.0, f32::INFINITY, &mut out, &mut packet);
             } else {
-                world.distances_lanes(o, d, 0.0, f32::INFINITY, &mut out, &mut packet);
+                world.geometry_lanes(o, d, 0.0, f32::INFINITY, &mut out, &mut packet);
             }
             hits += out.hit.count_ones() as usize;
         }
@@ -428,7 +429,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
         // Runs of PACKET rays from one origin (every primary ray starts at the camera).
         let closest_packets =
             |rays: &[BenchRay]| rays.par_chunks(CHUNK).map(|c| primary_packets(&world, c, true)).sum::<usize>();
-        let distance_packets =
+        let geometry_packets =
             |rays: &[BenchRay]| rays.par_chunks(CHUNK).map(|c| primary_packets(&world, c, false)).sum::<usize>();
         // Shadow and AO rays in their packets (runs of one `packet` id, at most PACKET rays),
         // as the frame casts them; chunks for the threads start at packet boundaries.
@@ -448,7 +449,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
             chunks.par_iter().map(|c| occluded_packets(&world, &rays[c.clone()], coherent)).sum::<usize>()
         };
         let primary_single_mrays = mrays(primary.len(), time(runs, || closest(&primary)));
-        let primary_hits_only_mrays = mrays(primary.len(), time(runs, || distance_packets(&primary)));
+        let primary_hits_only_mrays = mrays(primary.len(), time(runs, || geometry_packets(&primary)));
         let shadow_single_mrays = mrays(shadow.len(), time(runs, || any(&shadow)));
         let ao_single_mrays = mrays(ao.len(), time(runs, || any(&ao)));
         let illum = Throughput {
@@ -559,7 +560,7 @@ pub fn run(scene: &Scene, opts: &BenchOptions) -> Result<BenchReport, String> {
                 primary: &|| closest_packets(&primary),
                 shadow: &|| any_packets(&shadow, &shadow_chunks, true),
                 ao: &|| any_packets(&ao, &ao_chunks, false),
-                primary_hits_only: &|| distance_packets(&primary),
+                primary_hits_only: &|| geometry_packets(&primary),
             };
             match opts.baseline.then(|| {
                 crate::bench_embree::measure(

@@ -65,8 +65,8 @@ impl Drop for Pin {
 /// [`Pin`]; at `RTC_BUILD_QUALITY_HIGH` where `high_quality`, else at the default `MEDIUM`) and
 /// throughput on the three ray sets (traced on the calling rayon pool). With
 /// illum's frames, Embree's frames of each kind are timed in turn with illum's ([`paired`]),
-/// and the illum/Embree rate ratios come back too (illum's primary rays with distances alone
-/// against Embree's primary rays again).
+/// and the illum/Embree rate ratios come back too (illum's primary rays with distances and
+/// geometric normals alone against Embree's primary rays again).
 #[allow(clippy::too_many_arguments)] // the bench's own inputs, passed through
 pub fn measure(
     tris: &[[Vec3; 3]],

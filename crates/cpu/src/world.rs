@@ -95,7 +95,7 @@ impl HitLanes {
 
     /// The lanes `m` := hits on a flat surface (a quad or a plane): each lane `j` exactly
     /// `set(j, &Hit { t: t[j], p: p[·][j], ng: n, ns: n, material, light })`, all lanes at
-    /// once; where not `RECORDS`, only `set_t(j, t[j])`.
+    /// once; where not `RECORDS`, only `set_t(j, t[j])` and `ng` ([`World::geometry_lanes`]).
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // lanes of several arrays in step
     fn set_flat<const RECORDS: bool>(
@@ -109,6 +109,9 @@ impl HitLanes {
     ) {
         self.set_ts(m, t);
         if !RECORDS {
+            for a in 0..3 {
+                select_lanes(&mut self.ng[a], &[n[a]; PACKET], m);
+            }
             return;
         }
         for j in 0..PACKET {
@@ -130,7 +133,7 @@ impl HitLanes {
         select_lanes(&mut self.t, t, m);
     }
 
-    /// Lane `i` hit at `t`, its record left as it was ([`World::distances_lanes`]).
+    /// Lane `i` hit at `t`, its record left as it was.
     #[inline(always)]
     fn set_t(&mut self, i: usize, t: f32) {
         self.hit |= 1 << i;
@@ -339,11 +342,13 @@ impl World {
         self.lanes_with::<true>(origin, dirs, t_min, t_max, hits, rays)
     }
 
-    /// [`World::intersect_lanes`] without the hits' records: only `hits.hit` and `hits.t` are
-    /// written (the same bits), the other fields are left as they were. A depth query; and
-    /// what Embree's closest-hit query returns, for a like-for-like comparison (`illum bench`).
+    /// [`World::intersect_lanes`] with only `hits.hit`, `hits.t` and `hits.ng` written (the
+    /// same bits): where each ray hits and the unit geometric normal there. Embree's
+    /// closest-hit query returns as much (its normal not unit, with the hit's triangle and
+    /// barycentrics, which the traversal here finds too): the like-for-like comparison of
+    /// `illum bench`.
     #[inline(always)]
-    pub fn distances_lanes(
+    pub fn geometry_lanes(
         &self,
         origin: Vec3,
         dirs: &[Vec3],
@@ -382,7 +387,12 @@ impl World {
                 self.closest_sphere(rays.origin(i), rays.dir(i), t_min, &mut t_hi[i], &mut h);
                 match h {
                     Some(h) if RECORDS => hits.set(i, &h),
-                    Some(h) => hits.set_t(i, h.t),
+                    Some(h) => {
+                        hits.set_t(i, h.t);
+                        for a in 0..3 {
+                            hits.ng[a][i] = h.ng[a];
+                        }
+                    }
                     None => {}
                 }
             }
@@ -416,8 +426,23 @@ impl World {
         rays.t_max = t_hi;
         let mut tri = TriLanes::default();
         if !RECORDS {
-            self.bvh.intersect_lanes_hinted(rays, &mut tri, crate::accel::RecordHint::default());
+            // The geometric normals from the triangles' shading entries, requested as the
+            // traversal finds each hit.
+            let hint = crate::accel::RecordHint {
+                addr: [self.tri_shading.as_ptr() as usize + std::mem::offset_of!(TriShading, ng), 0],
+                size: [std::mem::size_of::<TriShading>(), 0],
+            };
+            self.bvh.intersect_lanes_hinted(rays, &mut tri, hint);
             hits.set_ts(tri.found, &tri.t);
+            let mut m = tri.found;
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let ng = self.tri_shading[tri.prim[i] as usize].ng;
+                for a in 0..3 {
+                    hits.ng[a][i] = ng[a];
+                }
+            }
             return;
         }
         // The records' entries requested as soon as the traversal finds each hit (and again

@@ -161,18 +161,28 @@ fn lane_hits_equal_one_ray_at_a_time() {
         for (b, block) in dirs.chunks(illum_cpu::accel::PACKET - (dirs.len() / 7) % 5).enumerate() {
             let mut lanes = illum_cpu::world::HitLanes::default();
             world.intersect_lanes(frame.origin, block, 0.0, f32::INFINITY, &mut lanes, &mut rays);
-            // The distances alone: the same mask and bits, nothing else written.
+            // The distances and geometric normals alone: the same mask and bits, nothing else
+            // written.
             let mut bare = illum_cpu::world::HitLanes::default();
-            world.distances_lanes(frame.origin, block, 0.0, f32::INFINITY, &mut bare, &mut rays);
+            world.geometry_lanes(frame.origin, block, 0.0, f32::INFINITY, &mut bare, &mut rays);
             assert_eq!(bare.hit, lanes.hit, "{name}: block {b}");
             for i in (0..block.len()).filter(|i| lanes.hit >> i & 1 != 0) {
                 assert_eq!(bare.t[i].to_bits(), lanes.t[i].to_bits(), "{name}: block {b} lane {i}");
+                for a in 0..3 {
+                    assert_eq!(bare.ng[a][i].to_bits(), lanes.ng[a][i].to_bits(), "{name}: block {b} lane {i}");
+                }
             }
             let untouched = illum_cpu::world::HitLanes::default();
+            for i in (0..illum_cpu::accel::PACKET).filter(|i| lanes.hit >> i & 1 == 0) {
+                assert!(
+                    (0..3).all(|a| bare.ng[a][i] == untouched.ng[a][i]),
+                    "{name}: block {b}: a miss's normal written"
+                );
+            }
             assert!(
-                (bare.p, bare.ng, bare.ns, bare.material, bare.light)
-                    == (untouched.p, untouched.ng, untouched.ns, untouched.material, untouched.light),
-                "{name}: block {b}: distances_lanes wrote a record"
+                (bare.p, bare.ns, bare.material, bare.light)
+                    == (untouched.p, untouched.ns, untouched.material, untouched.light),
+                "{name}: block {b}: geometry_lanes wrote a record"
             );
             for (i, d) in block.iter().enumerate() {
                 let one = world.intersect(frame.origin, *d, 0.0, f32::INFINITY);
