@@ -1425,7 +1425,12 @@ impl Bvh {
     /// one conservative test for the whole packet, then each child it hits against all the
     /// rays' lanes at once (each lane exactly its ray's own test; sixteen lanes an instruction
     /// where `Z`, only inside the `_avx512` traversals); otherwise each ray's own test of the
-    /// node.
+    /// node. The rays come back in `child_rays`, the caller's array, written in place: returned
+    /// by value, the array was written lane by lane and then copied with one 64-byte load,
+    /// which waited for those stores to reach the cache (a failed store forward, the any-hit
+    /// traversal's hottest instruction; in process the 1M sphere's AO rays 0.943 and 0.949 of
+    /// the time, 17 of 20 and 21 of 24 rounds faster, Sponza's 0.933, the bunny's 0.99, the
+    /// sphere's shadow rays 0.96, camera rays 0.97 on Sponza and 0.99 on the others).
     #[inline(always)]
     fn children<const GUARD: bool, const AVX2: bool, const Z: bool, const NEAR: bool>(
         &self,
@@ -1433,8 +1438,9 @@ impl Bvh {
         node: &Node8,
         rays: Mask,
         t_max_hi: f32,
-    ) -> ([Mask; WIDTH], [f32; WIDTH]) {
-        let mut child_rays: [Mask; WIDTH] = [0; WIDTH];
+        child_rays: &mut [Mask; WIDTH],
+    ) -> [f32; WIDTH] {
+        *child_rays = [0; WIDTH];
         let min = if NEAR { IA_MIN_RAYS } else { IA_MIN_RAYS_ANY };
         if let Some(ia) = p.ia.as_ref().filter(|_| rays.count_ones() >= min) {
             #[cfg(target_arch = "x86_64")]
@@ -1466,7 +1472,7 @@ impl Bvh {
                 let m = p.lanes.test_child(node, k, ia.near, rays);
                 child_rays[k] = m & rays;
             }
-            return (child_rays, t_near);
+            return t_near;
         }
         // Any-hit rays of one octant two at a time. The 1M sphere's AO packets are down to a
         // few rays a node within a few levels (four fifths of their node visits have fewer
@@ -1477,7 +1483,8 @@ impl Bvh {
         if Z && !GUARD && !NEAR {
             if let Some(ia) = p.ia.as_ref() {
                 // SAFETY: Z = true only inside the `_avx512` traversals.
-                return (unsafe { p.lanes.test_pairs_avx512(node, ia.near, rays) }, [f32::INFINITY; WIDTH]);
+                *child_rays = unsafe { p.lanes.test_pairs_avx512(node, ia.near, rays) };
+                return [f32::INFINITY; WIDTH];
             }
         }
         let mut t_near = [f32::INFINITY; WIDTH];
@@ -1507,7 +1514,7 @@ impl Bvh {
                 }
             }
         }
-        (child_rays, t_near)
+        t_near
     }
 
     /// [`Bvh::occluded_packet_isa`]'s traversal on the instruction set `isa`.
@@ -1953,7 +1960,8 @@ impl Bvh {
                 if pushed & best.found != 0 { p.lanes.reaching::<AVX2>(pushed, e.t) } else { (pushed, p.t_max_hi) };
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
-                let (child_rays, t_near) = self.children::<GUARD, AVX2, Z, true>(p, node, rays, t_hi);
+                let mut child_rays = [0; WIDTH];
+                let t_near = self.children::<GUARD, AVX2, Z, true>(p, node, rays, t_hi, &mut child_rays);
                 let base = sp;
                 for k in 0..WIDTH {
                     if child_rays[k] == 0 {
@@ -2275,7 +2283,8 @@ impl Bvh {
             let (e, rays) = (cur.0, cur.1 & !done);
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
-                let (child_rays, _) = self.children::<GUARD, AVX2, Z, false>(p, node, rays, p.t_max_hi);
+                let mut child_rays = [0; WIDTH];
+                self.children::<GUARD, AVX2, Z, false>(p, node, rays, p.t_max_hi, &mut child_rays);
                 for k in (0..WIDTH).rev() {
                     if child_rays[k] != 0 {
                         // As in `traverse_packet` (the 1M sphere's AO rays +6 %, the bunny and
