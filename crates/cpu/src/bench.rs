@@ -258,9 +258,9 @@ pub fn frame_rays(scene: &Scene, world: &World, ao_rays: u32) -> (Vec<BenchRay>,
 
 /// The hits of `rays` cast in packets of [`crate::accel::PACKET`] from their first ray's
 /// origin with [`World::intersect_lanes`] (`records`: the renderer's query) or
-/// [`World::geometry_lanes`] (distances and geometric normals, as Embree's query returns them), compiled
-/// as the trace engine compiles its call (inside its AVX2 block shading where the CPU has
-/// AVX2), so that the figure is the renderer's own.
+/// [`World::geometry_lanes`] (distances and geometric normals, as Embree's query returns
+/// them), compiled as the trace engine compiles its call (inside its AVX2 block shading where
+/// the CPU has AVX2), so that the figure is the renderer's own.
 fn primary_packets(world: &World, rays: &[BenchRay], records: bool) -> usize {
     #[inline(always)]
     fn cast(world: &World, rays: &[BenchRay], records: bool) -> usize {

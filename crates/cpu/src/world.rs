@@ -427,7 +427,8 @@ impl World {
         let mut tri = TriLanes::default();
         if !RECORDS {
             // The geometric normals from the triangles' shading entries, requested as the
-            // traversal finds each hit.
+            // traversal finds each hit (the hint's two lines: the normal's, and the one 55 bytes
+            // on, which is mostly the next entry's).
             let hint = crate::accel::RecordHint {
                 addr: [self.tri_shading.as_ptr() as usize + std::mem::offset_of!(TriShading, ng), 0],
                 size: [std::mem::size_of::<TriShading>(), 0],
