@@ -2238,6 +2238,98 @@ impl Bvh {
         hit
     }
 
+    /// [`Bvh::leaf_rays_any_avx512`] in eight AVX2 lanes: two rays against the leaf's one
+    /// block (four lanes a ray), or one ray against its two blocks, each lane one ray against
+    /// one triangle with exactly the scalar test's operations
+    /// ([`super::wide::watertight8_avx2`]), so a ray is hit exactly when its own leaf test
+    /// ([`Bvh::leaf`]) finds a hit. Returns the rays hit.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn leaf_rays_any_avx2(&self, e: Entry, p: &Packet, rays: Mask) -> Mask {
+        use super::wide::watertight8_avx2;
+        use std::arch::x86_64::*;
+        let Packet { space, lanes, .. } = p;
+        let (first, n) = (e.a() as usize, e.n() as usize);
+        let two = n > 4;
+        // Lanes a ray.
+        let width = if two { 8 } else { 4 };
+        let slots: u32 = (1 << n) - 1;
+        let mut hit: Mask = 0;
+        for (c, &group) in space.by_axes.iter().enumerate() {
+            let mut g = rays & group;
+            if g == 0 {
+                continue;
+            }
+            let k = axes_of(c);
+            let b0 = &self.blocks[first];
+            let vert = |j: usize, a: usize| -> __m256 {
+                // SAFETY: Vec4 is four f32 (unaligned loads); a two-block leaf has `first + 1`.
+                unsafe {
+                    let lo = _mm_loadu_ps(b0.v[j][k[a]].as_ref().as_ptr());
+                    let hi = if two { _mm_loadu_ps(self.blocks[first + 1].v[j][k[a]].as_ref().as_ptr()) } else { lo };
+                    _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi)
+                }
+            };
+            let v = [
+                [vert(0, 0), vert(0, 1), vert(0, 2)],
+                [vert(1, 0), vert(1, 1), vert(1, 2)],
+                [vert(2, 0), vert(2, 1), vert(2, 2)],
+            ];
+            while g != 0 {
+                // One ray (two blocks), or up to two (one block): ray r in lanes 4r..4r+4.
+                let i0 = g.trailing_zeros() as usize;
+                g &= g - 1;
+                let i1 = if two || g == 0 {
+                    i0
+                } else {
+                    let i = g.trailing_zeros() as usize;
+                    g &= g - 1;
+                    i
+                };
+                let lane_mask = if two || i1 == i0 { slots } else { slots | slots << 4 };
+                let pair = |x: &[f32; PACKET]| -> __m256 {
+                    _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(_mm_set1_ps(x[i0])), _mm_set1_ps(x[i1]))
+                };
+                let o = [pair(&space.org[0]), pair(&space.org[1]), pair(&space.org[2])];
+                let s = [pair(&space.shear[0]), pair(&space.shear[1]), pair(&space.shear[2])];
+                let (lo, hi) = (pair(&lanes.t_min), pair(&lanes.t_max));
+                // SAFETY: the CPU supports AVX2 (this function's contract).
+                let Some(h) = (unsafe { watertight8_avx2(&v, o, s, lo, hi, lane_mask) }) else { continue };
+                // Any hit in (t_min, t_max) will do: fast lanes are hits unless they tie with
+                // t_max itself (as `take`).
+                let fast =
+                    _mm256_movemask_ps(_mm256_and_ps(h.fast, _mm256_cmp_ps::<_CMP_LT_OQ>(h.t, hi))) as u32 & lane_mask;
+                let mut slow = h.slow & lane_mask;
+                for (r, i) in [i0, i1].into_iter().enumerate() {
+                    let own = ((1u32 << width) - 1) << (r * width);
+                    if fast & own != 0 {
+                        hit |= 1 << i;
+                        slow &= !own;
+                    }
+                }
+                while slow != 0 {
+                    let l = slow.trailing_zeros() as usize;
+                    let r = l / width;
+                    let i = if r == 0 { i0 } else { i1 };
+                    let slot = l % width;
+                    let blk = &self.blocks[first + slot / 4];
+                    if triangle::intersect(&space.ray(i), &blk.lane(slot % 4), lanes.t_min[i], lanes.t_max[i]).is_some()
+                    {
+                        hit |= 1 << i;
+                        slow &= !(((1u32 << width) - 1) << (r * width));
+                    } else {
+                        slow &= slow - 1;
+                    }
+                }
+            }
+        }
+        hit
+    }
+
     /// The any-hit packet traversal compiled for AVX2.
     ///
     /// # Safety
@@ -2307,6 +2399,16 @@ impl Bvh {
                 if Z && m.count_ones() > 1 {
                     // SAFETY: Z = true only inside the `_avx512` traversals.
                     done |= unsafe { self.leaf_rays_any_avx512(e, p, m) };
+                    m = 0;
+                }
+                // Two rays an instruction under AVX2 (one where the leaf has two blocks): AO
+                // rays on Sponza 0.77 of the time, the bunny 0.95, the 1M sphere 0.97; shadow
+                // rays 0.86 (sphere) and 0.95 (Sponza). Single rays as well: the sphere's AO
+                // rays 1.02 of that.
+                #[cfg(target_arch = "x86_64")]
+                if AVX2 && !Z && m.count_ones() > 1 {
+                    // SAFETY: AVX2 = true only inside the `_avx2` traversals.
+                    done |= unsafe { self.leaf_rays_any_avx2(e, p, m) };
                     m = 0;
                 }
                 while m != 0 {
