@@ -100,7 +100,7 @@ pub fn add_light_terms_lanes<const N: usize>(
     let mut lit = [false; N];
     for j in 0..N {
         let n_dot_l = ((n[0][j] * ls.l[0][j] + n[1][j] * ls.l[1][j]) + n[2][j] * ls.l[2][j]).max(0.0);
-        lit[j] = ls.has[j] && !(n_dot_l <= 0.0 || ls.e[j] <= 0.0 || s[j] <= 0.0);
+        lit[j] = ls.has[j] & !((n_dot_l <= 0.0) | (ls.e[j] <= 0.0) | (s[j] <= 0.0));
     }
     // The specular factor: f_s without ρs (physical, needed only where lit) or spec_i
     // (lecture, needed where N·L > 0); 0 for Lambert. `specular_f` is the material's
@@ -109,6 +109,10 @@ pub fn add_light_terms_lanes<const N: usize>(
     // powers for all lanes at once (`pow_lobe`, as the scalar lobes take them) where any lane
     // needs one.
     let (mut cos, mut spec, mut power) = ([0.0f32; N], [false; N], [false; N]);
+    // The cosines first, in a loop of arithmetic alone that vectorises (with the flags in it,
+    // and a `match` on the convention, it ran lane by lane: a scalar square root and division
+    // a lane); N·L and |H| kept for the flags.
+    let (mut n_dot_ls, mut lens) = ([0.0f32; N], [0.0f32; N]);
     for j in 0..N {
         let (nx, ny, nz) = (n[0][j], n[1][j], n[2][j]);
         let (lx, ly, lz) = (ls.l[0][j], ls.l[1][j], ls.l[2][j]);
@@ -122,17 +126,26 @@ pub fn add_light_terms_lanes<const N: usize>(
         let (hx, hy, hz) = (vx + lx, vy + ly, vz + lz);
         let len = ((hx * hx + hy * hy) + hz * hz).sqrt();
         let n_dot_h = ((nx * hx + ny * hy) + nz * hz) / len;
-        let blinn = m.model[j] == Model::BlinnPhong;
         // f32::clamp(0, 1): NaN stays NaN.
-        let x = if blinn { n_dot_h } else { v_dot_r };
+        let x = if m.model[j] == Model::BlinnPhong { n_dot_h } else { v_dot_r };
         let x = if x < 0.0 { 0.0 } else { x };
         cos[j] = if x > 1.0 { 1.0 } else { x };
-        let needed = match conv {
-            Convention::Physical => lit[j],
-            Convention::Lecture => ls.has[j] && !(n_dot_l <= 0.0),
-        };
-        spec[j] = needed && m.model[j] != Model::Lambert;
-        power[j] = spec[j] && (!blinn || len > 1e-12);
+        (n_dot_ls[j], lens[j]) = (n_dot_l, len);
+    }
+    // One loop per convention (as below).
+    match conv {
+        Convention::Physical => {
+            for j in 0..N {
+                spec[j] = lit[j] & (m.model[j] != Model::Lambert);
+                power[j] = spec[j] & ((m.model[j] != Model::BlinnPhong) | (lens[j] > 1e-12));
+            }
+        }
+        Convention::Lecture => {
+            for j in 0..N {
+                spec[j] = (ls.has[j] & !(n_dot_ls[j] <= 0.0)) & (m.model[j] != Model::Lambert);
+                power[j] = spec[j] & ((m.model[j] != Model::BlinnPhong) | (lens[j] > 1e-12));
+            }
+        }
     }
     let mut f = [0.0f32; N];
     let mut lobes = [0.0f32; N];
@@ -163,13 +176,18 @@ pub fn add_light_terms_lanes<const N: usize>(
                 let (e, sj) = (ls.e[j], s[j]);
                 let n_dot_l = ((n[0][j] * ls.l[0][j] + n[1][j] * ls.l[1][j]) + n[2][j] * ls.l[2][j]).max(0.0);
                 let k = sj * e * n_dot_l;
+                // Where light_terms returns Terms::default(), or there is no sample, +0 is
+                // added (no change, see above); so it is to the ambient term always. The +0 is
+                // the term's bits masked off: `if lit { x } else { 0.0 }` compiled to masked
+                // loads and stores of `acc` (slow on AMD Zen 3; the bench-bunny frame took
+                // 0.85 of the time without them).
+                let keep = u32::from(lit[j]).wrapping_neg();
                 for a in 0..3 {
-                    // Where light_terms returns Terms::default(), or there is no sample, +0 is
-                    // added (no change, see above); so it is to the ambient term always.
                     let ka = c_light[a] * k;
-                    acc.diffuse[a][j] +=
-                        if lit[j] { ka * (m.diffuse[a][j] * std::f32::consts::FRAC_1_PI) } else { 0.0 };
-                    acc.specular[a][j] += if lit[j] { ka * m.specular[a][j] * f[j] } else { 0.0 };
+                    let d = ka * (m.diffuse[a][j] * std::f32::consts::FRAC_1_PI);
+                    let sp = ka * m.specular[a][j] * f[j];
+                    acc.diffuse[a][j] += f32::from_bits(d.to_bits() & keep);
+                    acc.specular[a][j] += f32::from_bits(sp.to_bits() & keep);
                 }
             }
         }
@@ -177,13 +195,16 @@ pub fn add_light_terms_lanes<const N: usize>(
             for j in 0..N {
                 let (e, sj) = (ls.e[j], s[j]);
                 let n_dot_l = ((n[0][j] * ls.l[0][j] + n[1][j] * ls.l[1][j]) + n[2][j] * ls.l[2][j]).max(0.0);
+                // +0 where there is no sample, masked as above.
+                let keep = u32::from(ls.has[j]).wrapping_neg();
+                let masked = |x: f32| f32::from_bits(x.to_bits() & keep);
                 for a in 0..3 {
                     let ambient = m.ambient[a][j] * e;
                     let diffuse = m.diffuse[a][j] * (e * sj * n_dot_l);
                     let specular = m.specular[a][j] * c_light[a] * (e * sj * f[j]);
-                    acc.ambient[a][j] += if ls.has[j] { ambient } else { 0.0 };
-                    acc.diffuse[a][j] += if ls.has[j] { diffuse } else { 0.0 };
-                    acc.specular[a][j] += if ls.has[j] { specular } else { 0.0 };
+                    acc.ambient[a][j] += masked(ambient);
+                    acc.diffuse[a][j] += masked(diffuse);
+                    acc.specular[a][j] += masked(specular);
                 }
             }
         }
