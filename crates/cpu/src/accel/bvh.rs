@@ -2403,8 +2403,8 @@ impl Bvh {
                 }
                 // Two rays an instruction under AVX2 (one where the leaf has two blocks): AO
                 // rays on Sponza 0.77 of the time, the bunny 0.95, the 1M sphere 0.97; shadow
-                // rays 0.86 (sphere) and 0.95 (Sponza). Single rays as well: the sphere's AO
-                // rays 1.02 of that.
+                // rays 0.86 (sphere) and 0.95 (Sponza). A lone ray keeps the per-ray test
+                // below (through this one too, the sphere's AO rays took 1.02 of the time).
                 #[cfg(target_arch = "x86_64")]
                 if AVX2 && !Z && m.count_ones() > 1 {
                     // SAFETY: AVX2 = true only inside the `_avx2` traversals.
