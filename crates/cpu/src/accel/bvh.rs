@@ -2211,28 +2211,39 @@ impl Bvh {
                 // Any hit in (t_min, t_max) will do: fast lanes are hits unless they tie with
                 // t_max itself (as `take`).
                 let fast = u32::from(h.fast & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(h.t, hi)) & lane_mask;
-                let mut slow = h.slow & lane_mask;
-                for (r, &i) in ids[..cnt].iter().enumerate() {
-                    let own = ((1u32 << width) - 1) << (r * width);
-                    if fast & own != 0 {
-                        hit |= 1 << i;
-                        slow &= !own;
-                    }
-                }
-                while slow != 0 {
-                    let l = slow.trailing_zeros() as usize;
-                    let r = l / width;
-                    let i = ids[r];
-                    let slot = l % width;
-                    let blk = &self.blocks[first + slot / 4];
-                    if triangle::intersect(&space.ray(i), &blk.lane(slot % 4), lanes.t_min[i], lanes.t_max[i]).is_some()
-                    {
-                        hit |= 1 << i;
-                        slow &= !(((1u32 << width) - 1) << (r * width));
-                    } else {
-                        slow &= slow - 1;
-                    }
-                }
+                hit |= self.settle_any(p, first, width, &ids[..cnt], fast, h.slow & lane_mask);
+            }
+        }
+        hit
+    }
+
+    /// The rays hit, out of a multi-ray leaf test's lanes ([`Bvh::leaf_rays_any_avx512`],
+    /// [`Bvh::leaf_rays_any_avx2`]): ray `ids[r]` in lanes `r*width..(r+1)*width`, lane
+    /// `r*width + s` its test of leaf slot `s` (from block `first`). A ray with a `fast` lane
+    /// is hit; its `slow` lanes (the `f32` path could not settle them) get the scalar test in
+    /// turn, up to its first hit.
+    #[inline(always)]
+    fn settle_any(&self, p: &Packet, first: usize, width: usize, ids: &[usize], fast: u32, mut slow: u32) -> Mask {
+        let Packet { space, lanes, .. } = p;
+        let mut hit: Mask = 0;
+        for (r, &i) in ids.iter().enumerate() {
+            let own = ((1u32 << width) - 1) << (r * width);
+            if fast & own != 0 {
+                hit |= 1 << i;
+                slow &= !own;
+            }
+        }
+        while slow != 0 {
+            let l = slow.trailing_zeros() as usize;
+            let r = l / width;
+            let i = ids[r];
+            let slot = l % width;
+            let blk = &self.blocks[first + slot / 4];
+            if triangle::intersect(&space.ray(i), &blk.lane(slot % 4), lanes.t_min[i], lanes.t_max[i]).is_some() {
+                hit |= 1 << i;
+                slow &= !(((1u32 << width) - 1) << (r * width));
+            } else {
+                slow &= slow - 1;
             }
         }
         hit
@@ -2303,28 +2314,8 @@ impl Bvh {
                 // t_max itself (as `take`).
                 let fast =
                     _mm256_movemask_ps(_mm256_and_ps(h.fast, _mm256_cmp_ps::<_CMP_LT_OQ>(h.t, hi))) as u32 & lane_mask;
-                let mut slow = h.slow & lane_mask;
-                for (r, i) in [i0, i1].into_iter().enumerate() {
-                    let own = ((1u32 << width) - 1) << (r * width);
-                    if fast & own != 0 {
-                        hit |= 1 << i;
-                        slow &= !own;
-                    }
-                }
-                while slow != 0 {
-                    let l = slow.trailing_zeros() as usize;
-                    let r = l / width;
-                    let i = if r == 0 { i0 } else { i1 };
-                    let slot = l % width;
-                    let blk = &self.blocks[first + slot / 4];
-                    if triangle::intersect(&space.ray(i), &blk.lane(slot % 4), lanes.t_min[i], lanes.t_max[i]).is_some()
-                    {
-                        hit |= 1 << i;
-                        slow &= !(((1u32 << width) - 1) << (r * width));
-                    } else {
-                        slow &= slow - 1;
-                    }
-                }
+                // Lanes 4–7 of a lone ray are outside `lane_mask`, so its duplicate never counts.
+                hit |= self.settle_any(p, first, width, &[i0, i1], fast, h.slow & lane_mask);
             }
         }
         hit
