@@ -753,6 +753,55 @@ impl RayLanes {
         child_rays
     }
 
+    /// The per-ray node test ([`TravRay::test8`] of each ray of `rays`, all of one direction
+    /// octant and needing no NaN guard: `near` their near planes) one ray an 8-lane AVX2
+    /// instruction, a lane per child, with the node's planes loaded once for all the rays and
+    /// each ray's hits ORed into the children's ray masks in vector registers: each lane with
+    /// exactly `test8_avx2`'s operations on the ray's lanes, so the same hits. Returns the rays
+    /// hitting each child.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn test_rays_avx2(&self, n: &Node8, near: [usize; 3], rays: Mask) -> [Mask; WIDTH] {
+        use std::arch::x86_64::*;
+        // SAFETY: `Node8` is 64-byte aligned, each `[f32; 8]` 32-byte aligned in it.
+        let plane = |a: usize, s: usize| unsafe { _mm256_load_ps(n.b[a][s].as_ptr()) };
+        let np = [plane(0, near[0]), plane(1, near[1]), plane(2, near[2])];
+        let fp = [plane(0, 1 - near[0]), plane(1, 1 - near[1]), plane(2, 1 - near[2])];
+        let (mut lo, mut hi) = (_mm256_setzero_si256(), _mm256_setzero_si256());
+        let mut m = rays;
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let b = |x: &[f32; PACKET]| _mm256_set1_ps(x[i]);
+            let mut tn = b(&self.t_min);
+            let mut tf = b(&self.t_max);
+            for a in 0..3 {
+                let inv = b(&self.inv[a]);
+                let t0 = _mm256_mul_ps(_mm256_sub_ps(np[a], b(&self.org_near[a])), inv);
+                let t1 = _mm256_mul_ps(_mm256_sub_ps(fp[a], b(&self.org_far[a])), inv);
+                tn = _mm256_max_ps(t0, tn);
+                tf = _mm256_min_ps(t1, tf);
+            }
+            let hit = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf));
+            let bit = _mm256_set1_epi64x((1u64 << i) as i64);
+            let h0 = _mm256_cvtepi32_epi64(_mm256_castsi256_si128(hit));
+            let h1 = _mm256_cvtepi32_epi64(_mm256_extracti128_si256::<1>(hit));
+            lo = _mm256_or_si256(lo, _mm256_and_si256(h0, bit));
+            hi = _mm256_or_si256(hi, _mm256_and_si256(h1, bit));
+        }
+        let mut child_rays = [0 as Mask; WIDTH];
+        // SAFETY: eight u64, two unaligned stores of four.
+        unsafe {
+            _mm256_storeu_si256(child_rays.as_mut_ptr().cast(), lo);
+            _mm256_storeu_si256(child_rays.as_mut_ptr().add(4).cast(), hi);
+        }
+        child_rays
+    }
+
     /// [`RayLanes::test_child_same_org_avx2`] in 16-lane AVX-512 operations; the same mask.
     ///
     /// # Safety
@@ -855,6 +904,14 @@ const IA_MIN_RAYS: u32 = 3;
 /// tested on all the lanes; ray by ray pays below more rays (AO rays +5 % on the bunny and
 /// the 1M-triangle sphere at 9 against 3, primary rays 4–8 % slower at 9: kept at 3 for them).
 const IA_MIN_RAYS_ANY: u32 = 9;
+
+/// [`IA_MIN_RAYS_ANY`] for the spread rays of an AO packet (not a coherent shadow packet)
+/// under AVX2 alone, where the rays below it test a node one an instruction with the node's
+/// planes held in registers ([`RayLanes::test_rays_avx2`]). Measured in process (one thread,
+/// Zen 3) against 9: AO rays 0.95 of the time on the 1M sphere (23 of 30 rounds faster),
+/// 0.97 on Sponza, 1.00 on the bunny; 17 and 33 measured 0.98 and 1.00 on the sphere. Shadow
+/// packets keep 9 (25 measured 0.97 on the sphere, 1.04 on Sponza).
+const IA_MIN_RAYS_SPREAD_AVX2: u32 = 25;
 
 /// Bits of [`Entry::r`] for `a`; `n <= MAX_LEAF < 16` takes the top four.
 const REF_BITS: u32 = 28;
@@ -1421,7 +1478,8 @@ impl Bvh {
 
     /// Which of the packet's rays `rays` enter each child of `node`, and the children's entry
     /// distances where `NEAR` (for ordering; a lower bound of the rays'). With a bundle bound
-    /// and enough rays ([`IA_MIN_RAYS`]; [`IA_MIN_RAYS_ANY`] without `NEAR`, i.e. any hit):
+    /// and enough rays (`ia_min`: [`IA_MIN_RAYS`] with `NEAR`, i.e. closest hit; else
+    /// [`IA_MIN_RAYS_ANY`] or [`IA_MIN_RAYS_SPREAD_AVX2`]):
     /// one conservative test for the whole packet, then each child it hits against all the
     /// rays' lanes at once (each lane exactly its ray's own test; sixteen lanes an instruction
     /// where `Z`, only inside the `_avx512` traversals); otherwise each ray's own test of the
@@ -1438,11 +1496,11 @@ impl Bvh {
         node: &Node8,
         rays: Mask,
         t_max_hi: f32,
+        ia_min: u32,
         child_rays: &mut [Mask; WIDTH],
     ) -> [f32; WIDTH] {
         *child_rays = [0; WIDTH];
-        let min = if NEAR { IA_MIN_RAYS } else { IA_MIN_RAYS_ANY };
-        if let Some(ia) = p.ia.as_ref().filter(|_| rays.count_ones() >= min) {
+        if let Some(ia) = p.ia.as_ref().filter(|_| rays.count_ones() >= ia_min) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: AVX2 = true only inside the `_avx2` traversals (as in `test8`).
             let (mut hit, t_near) = if AVX2 {
@@ -1474,7 +1532,10 @@ impl Bvh {
             }
             return t_near;
         }
-        // Any-hit rays of one octant two at a time. The 1M sphere's AO packets are down to a
+        // Any-hit rays of one octant two at a time (AVX-512) or one at a time with the node in
+        // registers (AVX2: against `test8` ray by ray, with the rays' `TravRay`s and the
+        // scatter of each ray's eight hit bits, AO rays 0.975 of the time on the 1M sphere, 0.975
+        // on Sponza, 0.955 on the bunny; shadow rays 0.965–0.985). The 1M sphere's AO packets are down to a
         // few rays a node within a few levels (four fifths of their node visits have fewer
         // than `IA_MIN_RAYS_ANY`): its AO rays 0.95 of the time (15 of 20 rounds faster),
         // shadow rays 0.95–0.99, Sponza's and the bunny's AO within 2 %. Closest-hit packets
@@ -1484,6 +1545,14 @@ impl Bvh {
             if let Some(ia) = p.ia.as_ref() {
                 // SAFETY: Z = true only inside the `_avx512` traversals.
                 *child_rays = unsafe { p.lanes.test_pairs_avx512(node, ia.near, rays) };
+                return [f32::INFINITY; WIDTH];
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 && !Z && !GUARD && !NEAR {
+            if let Some(ia) = p.ia.as_ref() {
+                // SAFETY: AVX2 = true only inside the `_avx2` traversals.
+                *child_rays = unsafe { p.lanes.test_rays_avx2(node, ia.near, rays) };
                 return [f32::INFINITY; WIDTH];
             }
         }
@@ -1961,7 +2030,7 @@ impl Bvh {
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
                 let mut child_rays = [0; WIDTH];
-                let t_near = self.children::<GUARD, AVX2, Z, true>(p, node, rays, t_hi, &mut child_rays);
+                let t_near = self.children::<GUARD, AVX2, Z, true>(p, node, rays, t_hi, IA_MIN_RAYS, &mut child_rays);
                 let base = sp;
                 for k in 0..WIDTH {
                     if child_rays[k] == 0 {
@@ -2362,12 +2431,13 @@ impl Bvh {
         let mut sp = 0usize;
         let mut done: Mask = 0;
         let mut cur = (Entry::new(0, 0, 0.0), p.valid);
+        let ia_min = if AVX2 && !Z && !COHERENT { IA_MIN_RAYS_SPREAD_AVX2 } else { IA_MIN_RAYS_ANY };
         loop {
             let (e, rays) = (cur.0, cur.1 & !done);
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
                 let mut child_rays = [0; WIDTH];
-                self.children::<GUARD, AVX2, Z, false>(p, node, rays, p.t_max_hi, &mut child_rays);
+                self.children::<GUARD, AVX2, Z, false>(p, node, rays, p.t_max_hi, ia_min, &mut child_rays);
                 for k in (0..WIDTH).rev() {
                     if child_rays[k] != 0 {
                         // As in `traverse_packet` (the 1M sphere's AO rays +6 %, the bunny and
@@ -3872,6 +3942,26 @@ mod tests {
             let want = format!("{rs:?} {tr:?}");
             assert_eq!(format!("{:?} {:?}", a.space.ray(i), a.lanes.trav(i)), want, "{isa:?}: ray {i}");
             assert_eq!(format!("{:?} {:?}", b.space.ray(i), b.lanes.trav(i)), want, "scalar set-up: ray {i}");
+        }
+        // The per-ray node test of the packet's rays one an instruction is each ray's own
+        // `test8` (`children` takes it only with a bundle, so with one octant and no guard).
+        #[cfg(target_arch = "x86_64")]
+        if let Some(ia) = a.ia.as_ref().filter(|_| isa == Isa::Avx2 && Isa::Avx2.detected()) {
+            for (ni, node) in bvh.nodes.iter().enumerate().take(16) {
+                // SAFETY: AVX2 is detected (above).
+                let got = unsafe { a.lanes.test_rays_avx2(node, ia.near, a.valid) };
+                let mut want = [0 as Mask; WIDTH];
+                let mut m = a.valid;
+                while m != 0 {
+                    let i = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let (hit, _) = a.lanes.trav(i).test8::<false>(node, a.lanes.t_min[i], a.lanes.t_max[i]);
+                    for (k, w) in want.iter_mut().enumerate() {
+                        *w |= Mask::from((hit >> k) & 1) << i;
+                    }
+                }
+                assert_eq!(got, want, "{isa:?}: rays one an instruction against node {ni}");
+            }
         }
     }
 
