@@ -718,7 +718,7 @@ impl RayLanes {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
     #[inline]
-    unsafe fn test_pairs_avx512(&self, n: &Node8, near: [usize; 3], rays: Mask) -> [Mask; WIDTH] {
+    unsafe fn test_pairs_avx512(&self, n: &Node8, near: [usize; 3], rays: Mask) -> ([Mask; WIDTH], u32) {
         use std::arch::x86_64::*;
         // SAFETY: `Node8` is 64-byte aligned, each `[f32; 8]` 32-byte aligned in it.
         let plane = |a: usize, s: usize| unsafe { _mm512_broadcast_f32x8(_mm256_load_ps(n.b[a][s].as_ptr())) };
@@ -750,7 +750,7 @@ impl RayLanes {
         let mut child_rays = [0 as Mask; WIDTH];
         // SAFETY: eight u64, an unaligned store.
         unsafe { _mm512_storeu_si512(child_rays.as_mut_ptr().cast(), acc) };
-        child_rays
+        (child_rays, u32::from(_mm512_test_epi64_mask(acc, acc)))
     }
 
     /// The per-ray node test ([`TravRay::test8`] of each ray of `rays`, all of one direction
@@ -765,7 +765,7 @@ impl RayLanes {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline]
-    unsafe fn test_rays_avx2(&self, n: &Node8, near: [usize; 3], rays: Mask) -> [Mask; WIDTH] {
+    unsafe fn test_rays_avx2(&self, n: &Node8, near: [usize; 3], rays: Mask) -> ([Mask; WIDTH], u32) {
         use std::arch::x86_64::*;
         // SAFETY: `Node8` is 64-byte aligned, each `[f32; 8]` 32-byte aligned in it.
         let plane = |a: usize, s: usize| unsafe { _mm256_load_ps(n.b[a][s].as_ptr()) };
@@ -799,7 +799,9 @@ impl RayLanes {
             _mm256_storeu_si256(child_rays.as_mut_ptr().cast(), lo);
             _mm256_storeu_si256(child_rays.as_mut_ptr().add(4).cast(), hi);
         }
-        child_rays
+        let zero = _mm256_setzero_si256();
+        let none = |v: __m256i| _mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(v, zero))) as u32;
+        (child_rays, !(none(lo) | none(hi) << 4) & 0xFF)
     }
 
     /// [`RayLanes::test_child_same_org_avx2`] in 16-lane AVX-512 operations; the same mask.
@@ -1476,8 +1478,9 @@ impl Bvh {
         self.bundle_up(p, guard, by_sign, [near_lo, near_hi, far_lo, far_hi, inv_lo, inv_hi], (t_lo, t_hi))
     }
 
-    /// Which of the packet's rays `rays` enter each child of `node`, and the children's entry
-    /// distances where `NEAR` (for ordering; a lower bound of the rays'). With a bundle bound
+    /// Which of the packet's rays `rays` enter each child of `node`, the children's entry
+    /// distances where `NEAR` (for ordering; a lower bound of the rays'), and the bits of the
+    /// children some ray enters (those whose `child_rays` are not empty). With a bundle bound
     /// and enough rays (`ia_min`: [`IA_MIN_RAYS`] with `NEAR`, i.e. closest hit; else
     /// [`IA_MIN_RAYS_ANY`] or [`IA_MIN_RAYS_SPREAD_AVX2`]):
     /// one conservative test for the whole packet, then each child it hits against all the
@@ -1498,7 +1501,7 @@ impl Bvh {
         t_max_hi: f32,
         ia_min: u32,
         child_rays: &mut [Mask; WIDTH],
-    ) -> [f32; WIDTH] {
+    ) -> ([f32; WIDTH], u32) {
         *child_rays = [0; WIDTH];
         if let Some(ia) = p.ia.as_ref().filter(|_| rays.count_ones() >= ia_min) {
             #[cfg(target_arch = "x86_64")]
@@ -1510,6 +1513,7 @@ impl Bvh {
             };
             #[cfg(not(target_arch = "x86_64"))]
             let (mut hit, t_near) = ia.test8::<NEAR>(node, p.t_min_lo, t_max_hi);
+            let mut live = 0;
             while hit != 0 {
                 let k = hit.trailing_zeros() as usize;
                 hit &= hit - 1;
@@ -1529,8 +1533,9 @@ impl Bvh {
                 #[cfg(not(target_arch = "x86_64"))]
                 let m = p.lanes.test_child(node, k, ia.near, rays);
                 child_rays[k] = m & rays;
+                live |= u32::from(child_rays[k] != 0) << k;
             }
-            return t_near;
+            return (t_near, live);
         }
         // Any-hit rays of one octant two at a time (AVX-512) or one at a time with the node in
         // registers (AVX2: against `test8` ray by ray, with the rays' `TravRay`s and the
@@ -1544,19 +1549,22 @@ impl Bvh {
         if Z && !GUARD && !NEAR {
             if let Some(ia) = p.ia.as_ref() {
                 // SAFETY: Z = true only inside the `_avx512` traversals.
-                *child_rays = unsafe { p.lanes.test_pairs_avx512(node, ia.near, rays) };
-                return [f32::INFINITY; WIDTH];
+                let live;
+                (*child_rays, live) = unsafe { p.lanes.test_pairs_avx512(node, ia.near, rays) };
+                return ([f32::INFINITY; WIDTH], live);
             }
         }
         #[cfg(target_arch = "x86_64")]
         if AVX2 && !Z && !GUARD && !NEAR {
             if let Some(ia) = p.ia.as_ref() {
                 // SAFETY: AVX2 = true only inside the `_avx2` traversals.
-                *child_rays = unsafe { p.lanes.test_rays_avx2(node, ia.near, rays) };
-                return [f32::INFINITY; WIDTH];
+                let live;
+                (*child_rays, live) = unsafe { p.lanes.test_rays_avx2(node, ia.near, rays) };
+                return ([f32::INFINITY; WIDTH], live);
             }
         }
         let mut t_near = [f32::INFINITY; WIDTH];
+        let mut live = 0;
         let mut need = rays & !p.tr_built.get();
         if need != 0 {
             p.tr_built.set(p.tr_built.get() | need);
@@ -1575,6 +1583,7 @@ impl Bvh {
             // `tr` outlives this loop.
             let tr = unsafe { (*p.tr.get())[i].assume_init_ref() };
             let (hit, tn) = test8::<GUARD, AVX2>(tr, node, p.lanes.t_min[i], p.lanes.t_max[i]);
+            live |= hit;
             for k in 0..WIDTH {
                 let h = (hit >> k) & 1;
                 child_rays[k] |= Mask::from(h) << i;
@@ -1583,7 +1592,7 @@ impl Bvh {
                 }
             }
         }
-        t_near
+        (t_near, live)
     }
 
     /// [`Bvh::occluded_packet_isa`]'s traversal on the instruction set `isa`.
@@ -2030,7 +2039,8 @@ impl Bvh {
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
                 let mut child_rays = [0; WIDTH];
-                let t_near = self.children::<GUARD, AVX2, Z, true>(p, node, rays, t_hi, IA_MIN_RAYS, &mut child_rays);
+                let (t_near, _) =
+                    self.children::<GUARD, AVX2, Z, true>(p, node, rays, t_hi, IA_MIN_RAYS, &mut child_rays);
                 let base = sp;
                 for k in 0..WIDTH {
                     if child_rays[k] == 0 {
@@ -2437,15 +2447,21 @@ impl Bvh {
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
                 let mut child_rays = [0; WIDTH];
-                self.children::<GUARD, AVX2, Z, false>(p, node, rays, p.t_max_hi, ia_min, &mut child_rays);
-                for k in (0..WIDTH).rev() {
-                    if child_rays[k] != 0 {
-                        // As in `traverse_packet` (the 1M sphere's AO rays +6 %, the bunny and
-                        // Sponza within noise).
-                        self.prefetch(node.child[k], node.count[k]);
-                        stack[sp].write((Entry::new(node.child[k], node.count[k], 0.0), child_rays[k]));
-                        sp += 1;
-                    }
+                let (_, live) =
+                    self.children::<GUARD, AVX2, Z, false>(p, node, rays, p.t_max_hi, ia_min, &mut child_rays);
+                // The children some ray enters, last first (so the first is visited next), by
+                // their bits rather than a test of all eight (a branch each, which mispredicted:
+                // AO rays 0.97 of the time on the 1M sphere, 0.96 on the bunny).
+                let mut live = live;
+                while live != 0 {
+                    let k = 31 - live.leading_zeros() as usize;
+                    live &= !(1 << k);
+                    debug_assert!(child_rays[k] != 0, "a live child has rays");
+                    // As in `traverse_packet` (the 1M sphere's AO rays +6 %, the bunny and
+                    // Sponza within noise).
+                    self.prefetch(node.child[k], node.count[k]);
+                    stack[sp].write((Entry::new(node.child[k], node.count[k], 0.0), child_rays[k]));
+                    sp += 1;
                 }
             } else if rays != 0 {
                 let mut m = rays;
@@ -3960,7 +3976,8 @@ mod tests {
                         *w |= Mask::from((hit >> k) & 1) << i;
                     }
                 }
-                assert_eq!(got, want, "{isa:?}: rays one an instruction against node {ni}");
+                let live = want.iter().enumerate().fold(0, |l, (k, w)| l | u32::from(*w != 0) << k);
+                assert_eq!(got, (want, live), "{isa:?}: rays one an instruction against node {ni}");
             }
         }
     }
