@@ -911,8 +911,9 @@ const IA_MIN_RAYS_ANY: u32 = 9;
 /// under AVX2 alone, where the rays below it test a node one an instruction with the node's
 /// planes held in registers ([`RayLanes::test_rays_avx2`]). Measured in process (one thread,
 /// Zen 3) against 9: AO rays 0.95 of the time on the 1M sphere (23 of 30 rounds faster),
-/// 0.97 on Sponza, 1.00 on the bunny; 17 and 33 measured 0.98 and 1.00 on the sphere. Shadow
-/// packets keep 9 (25 measured 0.97 on the sphere, 1.04 on Sponza).
+/// 0.97 on Sponza, 1.00 on the bunny; on the sphere 17 measured 0.98 and 1.02 against 9, and
+/// 21, 33 and 41 within 3 % of 25. Shadow packets keep 9 (25 measured 0.97 on the sphere, 1.04
+/// on Sponza).
 const IA_MIN_RAYS_SPREAD_AVX2: u32 = 25;
 
 /// Bits of [`Entry::r`] for `a`; `n <= MAX_LEAF < 16` takes the top four.
