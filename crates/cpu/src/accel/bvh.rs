@@ -711,7 +711,8 @@ impl RayLanes {
     /// octant and needing no NaN guard: `near` their near planes) two rays an instruction:
     /// lanes 0–7 one ray against the eight children, lanes 8–15 the next (the last ray alone
     /// fills both halves), each lane with exactly `test8`'s operations on the ray's lanes, so
-    /// the same hits. Returns the rays hitting each child.
+    /// the same hits. Returns the rays hitting each child, and the bits of the children some
+    /// ray hits.
     ///
     /// # Safety
     /// The CPU must support AVX-512 F, VL and DQ.
@@ -758,7 +759,7 @@ impl RayLanes {
     /// instruction, a lane per child, with the node's planes loaded once for all the rays and
     /// each ray's hits ORed into the children's ray masks in vector registers: each lane with
     /// exactly `test8_avx2`'s operations on the ray's lanes, so the same hits. Returns the rays
-    /// hitting each child.
+    /// hitting each child, and the bits of the children some ray hits.
     ///
     /// # Safety
     /// The CPU must support AVX2.
@@ -1538,14 +1539,15 @@ impl Bvh {
             }
             return (t_near, live);
         }
-        // Any-hit rays of one octant two at a time (AVX-512) or one at a time with the node in
-        // registers (AVX2: against `test8` ray by ray, with the rays' `TravRay`s and the
-        // scatter of each ray's eight hit bits, AO rays 0.975 of the time on the 1M sphere, 0.975
-        // on Sponza, 0.955 on the bunny; shadow rays 0.965–0.985). The 1M sphere's AO packets are down to a
-        // few rays a node within a few levels (four fifths of their node visits have fewer
-        // than `IA_MIN_RAYS_ANY`): its AO rays 0.95 of the time (15 of 20 rounds faster),
-        // shadow rays 0.95–0.99, Sponza's and the bunny's AO within 2 %. Closest-hit packets
-        // measured 0.98–1.05 and keep the per-ray test.
+        // Any-hit rays of one octant below the bundle's threshold: two at a time under AVX-512,
+        // one at a time with the node's planes in registers under AVX2. The 1M sphere's AO
+        // packets are down to a few rays a node within a few levels (four fifths of their node
+        // visits have fewer than `IA_MIN_RAYS_ANY`). The AVX-512 pairs (Zen 5): its AO rays 0.95
+        // of the time (15 of 20 rounds faster), shadow rays 0.95–0.99, Sponza's and the bunny's
+        // AO within 2 %. The AVX2 form (Zen 3), against `test8` ray by ray (each ray's
+        // `TravRay`, then the scatter of its eight hit bits): AO rays 0.975 on the sphere and
+        // on Sponza, 0.955 on the bunny, shadow rays 0.965–0.985. Closest-hit packets measured
+        // 0.98–1.05 with the pairs and keep the per-ray test.
         #[cfg(target_arch = "x86_64")]
         if Z && !GUARD && !NEAR {
             if let Some(ia) = p.ia.as_ref() {
