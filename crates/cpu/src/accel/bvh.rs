@@ -2450,12 +2450,11 @@ impl Bvh {
             if rays != 0 && e.n() == 0 {
                 let node = &self.nodes[e.a() as usize];
                 let mut child_rays = [0; WIDTH];
-                let (_, live) =
-                    self.children::<GUARD, AVX2, Z, false>(p, node, rays, p.t_max_hi, ia_min, &mut child_rays);
                 // The children some ray enters, last first (so the first is visited next), by
                 // their bits rather than a test of all eight (a branch each, which mispredicted:
                 // AO rays 0.97 of the time on the 1M sphere, 0.96 on the bunny).
-                let mut live = live;
+                let (_, mut live) =
+                    self.children::<GUARD, AVX2, Z, false>(p, node, rays, p.t_max_hi, ia_min, &mut child_rays);
                 while live != 0 {
                     let k = 31 - live.leading_zeros() as usize;
                     live &= !(1 << k);
